@@ -193,6 +193,47 @@ def test_bad_airway_inputs_name_the_parameter(preset, capsys):
         assert err.startswith("error: ") and frag in err and "\n" not in err
 
 
+def test_a_parameter_the_inlet_ignores_is_refused(capsys, tmp_path):
+    """--set V_sub with the flow inlet (and the like) used to be ignored silently: now one line
+    naming the parameter, its value and the inlet(s) it acts with, exit 2; a study is refused when
+    it is loaded (a study has one inlet), while the values every preset carries never count."""
+    from phonation_sweep.sweeps.study import StudyError, parse_study
+
+    cases = [(["threshold", "--set", "V_sub=5e-5"], "V_sub = 5e-05 m^3 has no effect with inlet = 'flow'",
+              "'cavity' only"),
+             (["threshold", "--set", "inlet=cavity", "--set", "R_sub=1e4"], "R_sub = 10000.0 Pa s/m^3", "'pressure'"),
+             (["simulate", "--set", "inlet=pressure", "--set", "c_air=300", "--P-lung", "800"], "c_air = 300.0 m/s",
+              "'cavity' only"),
+             (["simulate", "--set", "P_lung=900", "--U0", "2"], "P_lung = 900.0 Pa", "'pressure' only"),
+             (["simulate", "--set", "tau_fraction=0.5", "--U0", "2"], "tau_fraction = 0.5 has", "'cavity' / 'pressure'"),
+             (["simulate", "--set", "inlet=cavity", "--set", "g_closure=1e-5", "--U0", "2"], "g_closure = 1e-05 m",
+              "'flow' only")]
+    for argv, frag, inlets in cases:
+        extra = ["--duration", "0.001", "--out", str(tmp_path / "x.nc")] if argv[0] == "simulate" else []
+        assert main(argv + extra) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("error: ") and frag in err and inlets in err and "\n" not in err
+        assert not (tmp_path / "x.nc").exists()
+    # applicable: accepted (the preset's own V_sub, P_lung ... never trigger the check)
+    assert main(["params", "--set", "inlet=cavity", "--set", "V_sub=1e-5", "--json"]) == 0
+    assert main(["params", "--set", "inlet=pressure", "--set", "L_sub=500", "--json"]) == 0
+    capsys.readouterr()
+    with pytest.raises(StudyError, match=r"axis V_sub = 1\.\.5 cm\^3 has no effect with inlet = 'flow'"):
+        parse_study({"axes": {"V_sub": {"values": [1, 5], "unit": "cm^3"}}, "threshold": {}})
+    with pytest.raises(StudyError, match=r"\[fixed\]: P_lung = 900.0 Pa has no effect with inlet = 'cavity'"):
+        parse_study({"fixed": {"inlet": "cavity", "P_lung": {"value": 900.0, "unit": "Pa"}},
+                     "axes": {"eta": {"values": [1.5], "unit": "1"}}, "threshold": {}})
+    ok = parse_study({"fixed": {"inlet": "cavity"}, "axes": {"V_sub": {"values": [1, 5], "unit": "cm^3"}},
+                      "threshold": {}})
+    assert ok.params_at({"V_sub": 5e-6}).airways.V_sub == 5e-6
+    study = tmp_path / "s.toml"
+    study.write_text('[axes.L_sub]\nvalues = [100.0]\nunit = "kg/m^4"\n[threshold]\ncriticality = "none"\n')
+    assert main(["sweep", str(study), "--out", str(tmp_path / "s.nc")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "L_sub = 100..100 kg/m^4 has no effect with inlet = 'flow'" in err and "\n" not in err
+    assert not (tmp_path / "s.nc").exists()
+
+
 def test_threshold_json_reports_the_airway_keys(capsys):
     assert main(["threshold", "--set", "inlet=pressure", "--set", "L_supra=680", "--criticality", "none",
                  "--json"]) == 0

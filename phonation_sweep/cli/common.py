@@ -6,7 +6,7 @@ import json
 import os
 import numpy as np
 
-from ..physics.params import ModelParams
+from ..physics.params import ModelParams, check_inlet_applies
 
 
 class UsageError(ValueError):
@@ -42,10 +42,14 @@ def parse_sets(items: list[str] | None) -> dict[str, str]:
 
 
 def resolve_params(args) -> ModelParams:
-    """The preset named by ``--preset`` with the ``--set`` overrides applied (validated)."""
+    """The preset named by ``--preset`` with the ``--set`` overrides applied (validated); a
+    ParameterError if a --set parameter has no effect with the chosen inlet."""
     from ..physics.presets import get_preset
 
-    return apply_overrides(get_preset(args.preset), parse_sets(args.set))
+    sets = parse_sets(args.set)
+    params = apply_overrides(get_preset(args.preset), sets)
+    check_inlet_applies(params, sets)   # a --set that the chosen inlet would silently ignore
+    return params
 
 
 def apply_overrides(base: ModelParams, sets: dict[str, str]) -> ModelParams:

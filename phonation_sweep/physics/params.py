@@ -291,6 +291,43 @@ class AirwayParams:
         check_range("mean_free_path", self.mean_free_path, "m", 0, 1e-5, lo_open=False)
 
 
+#: parameters that act only with some inlets (every other parameter acts with all three):
+#: the cavity's volume and speed of sound, the lung source and trachea of the pressure inlet,
+#: the closure regularisation of the airway inlets, and the flow inlet's closure switch
+INLET_ONLY = {
+    "V_sub": ("cavity",), "c_air": ("cavity",),
+    "P_lung": ("pressure",), "R_sub": ("pressure",), "L_sub": ("pressure",),
+    "g_min": ("cavity", "pressure"), "tau_fraction": ("cavity", "pressure"),
+    "mean_free_path": ("cavity", "pressure"),
+    "g_closure": ("flow",), "closed_static_pressure": ("flow",),
+}
+
+
+def inapplicable(params: "ModelParams", names) -> list[tuple[str, tuple[str, ...]]]:
+    """``(name, inlets it acts with)`` for each of ``names`` that has no effect with the inlet of
+    ``params`` (see ``INLET_ONLY``)."""
+    inlet = params.airways.inlet
+    return [(n, INLET_ONLY[n]) for n in names if n in INLET_ONLY and inlet not in INLET_ONLY[n]]
+
+
+def inlet_message(name: str, value: str, inlet: str, allowed: tuple[str, ...]) -> str:
+    """The one line that says a parameter has no effect with ``inlet``."""
+    return (f"{name} = {value} has no effect with inlet = {inlet!r}: it applies to inlet = "
+            f"{' / '.join(repr(a) for a in allowed)} only (set inlet = {' or '.join(allowed)}, or drop {name})")
+
+
+def check_inlet_applies(params: "ModelParams", names) -> None:
+    """ParameterError for the first of the explicitly set parameter ``names`` (``--set``, a
+    study's ``[fixed]``) that has no effect with the inlet of ``params``: one line naming the
+    parameter, its value and the inlet(s) it acts with.  Values a preset carries are not checked
+    (every preset carries them all)."""
+    bad = inapplicable(params, names)
+    if bad:
+        name, allowed = bad[0]
+        unit = PARAM_UNITS.get(name, "")
+        value = f"{params.flat()[name]!r}" + (f" {unit}" if unit and unit != "1" else "")
+        raise ParameterError(inlet_message(name, value, params.airways.inlet, allowed))
+
 _GROUPS = ("geometry", "structure", "fluid", "contact", "numerics", "airways")
 
 #: SI unit of every flat parameter ("1" for dimensionless, "" for words and switches)

@@ -54,7 +54,7 @@ import numpy as np
 
 from .. import __version__
 from ..physics.params import PARAM_UNITS as MODEL_PARAM_UNITS
-from ..physics.params import ModelParams, ParameterError
+from ..physics.params import ModelParams, ParameterError, check_inlet_applies, inapplicable, inlet_message
 from .units import PARAM_LONG_NAMES, PARAM_UNITS, StudyError, UNIT_FACTORS, to_si
 
 
@@ -222,6 +222,16 @@ def parse_study(raw: Mapping[str, Any], name: str = "study") -> Study:
     names = [a.name for a in axes]
     if "frequency_scale" in names and ({"f1", "f2"} & set(names)):
         raise StudyError("axis frequency_scale cannot be combined with an f1 or f2 axis")
+    # a parameter the study's inlet ignores (the inlet is the same at every point: it cannot be
+    # an axis) is refused here, before any point is computed, rather than giving a cube of copies
+    try:
+        check_inlet_applies(base, list(fixed))
+    except ParameterError as exc:
+        raise StudyError(f"[fixed]: {exc}") from None
+    for name, allowed in inapplicable(base, names):
+        a = axes[names.index(name)]
+        f = UNIT_FACTORS[a.unit][a.given_unit]
+        raise StudyError(f"axis {inlet_message(name, f'{min(a.values) / f:g}..{max(a.values) / f:g} {a.given_unit}', base.airways.inlet, allowed)}")
 
     threshold = _threshold(raw["threshold"]) if "threshold" in raw else None
     nonlinear = _nonlinear(raw["nonlinear"], threshold, axes) if "nonlinear" in raw else None
