@@ -375,8 +375,8 @@ def block_reference_threshold():
             f"kernel to 0.2 % and its threshold is {u_np:.5f} m/s against {u:.5f} m/s (`tests/test_reference.py` checks both).")
 
 
-def _energy_mismatch(dt):
-    m = Model.from_params(params().with_overrides({"dt": dt}))
+def _energy_mismatch(dt, **over):
+    m = Model.from_params(params().with_overrides({"dt": dt, **over}))
     ds = simulate(m, 2.8, 0.08)
     st = m.structure
     V = np.stack([ds.V1.values, ds.V2.values])
@@ -397,6 +397,25 @@ def block_energy_balance():
             f"({res[0][2]} impacts) the mismatch\nis {res[0][0]:.1e} J against {res[0][1]:.1e} J dissipated, and it "
             "falls at fourth order with dt\n(" + ", ".join(f"{r[0]:.1e}" for r in res) +
             " J for dt = 20, 10, 5, 2.5 µs) (`tests/test_simulate.py`).")
+
+
+def block_near_closure_substeps():
+    """The flow inlet's sub-steps near closure: what happens without them (default preset)."""
+    _log("near_closure_substeps on and off")
+    n_sub = params().numerics.near_closure_substeps
+    e_on, d_on, _ = _energy_mismatch(2e-5)
+    e_off, d_off, _ = _energy_mismatch(2e-5, near_closure_substeps=1)
+    f_on = run28()["F0"]
+    f_off = vibration_measures(simulate(params().with_overrides({"near_closure_substeps": 1}), 2.8, 0.3))["F0"]
+    st = {n: simulate(params().with_overrides({"g_closure": 1e-5, "near_closure_substeps": n}), 2.8, 0.3).attrs["status"]
+          for n in (1, n_sub)}
+    gc = f"g_closure = 0.01 mm {'blows up' if st[1] == 'blew_up' else f'ends with status `{st[1]}`'} without them"
+    gc += f" (`{st[n_sub]}` with them)" if st[n_sub] != st[1] else f", as with them"
+    return (f"Near closure the flow force grows like 1/g², so while the glottis is open with g < 4 g_closure the\n"
+            f"solver takes `near_closure_substeps` = {n_sub} sub-steps per step.  Without them (`near_closure_substeps` = 1;\n"
+            f"default preset, 2.8 m/s, dt = 20 µs) the energy balance (below) is off by {100 * e_off / d_off:.2g} % of the\n"
+            f"dissipated energy over 0.08 s against {100 * e_on / d_on:.1g} % with them, F0 is {f_off:.2f} Hz instead of "
+            f"{f_on:.2f} Hz,\nand {gc}.")
 
 
 @lru_cache(None)

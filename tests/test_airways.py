@@ -10,6 +10,7 @@ from phonation_sweep.physics.model import Model
 from phonation_sweep.physics.params import ParameterError
 from phonation_sweep.solvers.simulate import simulate
 from phonation_sweep.solvers.threshold import find_threshold
+from phonation_sweep.analysis.energy import channel_energy_budget, fold_energy_balance
 from phonation_sweep.analysis.measures import growth_rate_and_frequency
 
 CAVITY = {"inlet": "cavity", "V_sub": 5e-5}
@@ -146,14 +147,8 @@ def test_fold_energy_balance_with_airways(which, request):
     else:
         ds = simulate(model, None, 0.15, P_lung=1.4 * request.getfixturevalue("tract_threshold").P_lung_crit)
     assert ds.attrs["n_impacts"] >= 5
-    st = model.structure
-    V = np.stack([ds.V1.values, ds.V2.values])
-    Vd = np.stack([ds.V1_dot.values, ds.V2_dot.values])
-    delta = np.maximum(-ds.gap.values, 0.0)
-    E = (0.5 * np.einsum("in,ij,jn->n", Vd, st.M, Vd) + 0.5 * np.einsum("in,ij,jn->n", V, st.K, V)
-         + 0.4 * model.params.contact.kH * delta ** 2.5)
-    balance = (E - E[0]) - (ds.work_aero.values - ds.work_damping.values)
-    assert np.max(np.abs(balance)) < 2e-4 * ds.work_damping.values[-1]
+    mismatch, dissipated = fold_energy_balance(model, ds)
+    assert mismatch < 2e-4 * dissipated
 
 
 @pytest.mark.slow
@@ -234,6 +229,22 @@ def test_a_parameter_the_inlet_ignores_is_refused(capsys, tmp_path):
     assert not (tmp_path / "s.nc").exists()
 
 
+def test_flow_inlet_reads_none_of_the_other_inlets_parameters(preset, model, flow_threshold):
+    """What the CLI refuses for the flow inlet indeed has no effect: threshold and run identical
+    bit for bit with every parameter of INLET_ONLY that does not list 'flow' changed."""
+    from phonation_sweep.physics.params import INLET_ONLY
+    values = {"V_sub": 1e-6, "c_air": 300.0, "P_lung": 900.0, "R_sub": 1e4, "L_sub": 300.0, "g_min": 5e-6,
+              "tau_fraction": 0.5, "mean_free_path": 6.8e-8}
+    assert set(values) == {k for k, inlets in INLET_ONLY.items() if "flow" not in inlets}
+    other = Model.from_params(preset.with_overrides(values))
+    th = find_threshold(other, criticality="none")
+    assert (th.U0_crit, th.f_crit) == (flow_threshold.U0_crit, flow_threshold.f_crit)
+    a, b = simulate(model, 2.8, 0.03), simulate(other, 2.8, 0.03)
+    assert a.attrs["n_impacts"] >= 1
+    for v in ("V1", "V2", "P_sub", "Q_in", "work_aero", "work_damping"):
+        assert np.array_equal(a[v].values, b[v].values), v
+
+
 def test_threshold_json_reports_the_airway_keys(capsys):
     assert main(["threshold", "--set", "inlet=pressure", "--set", "L_supra=680", "--criticality", "none",
                  "--json"]) == 0
@@ -273,44 +284,16 @@ def test_system_energy_balance_from_lung_to_separation_point(preset, supra):
     x_FS (pressure work and the jet's kinetic energy, lost downstream) + the work on the walls +
     the Poiseuille dissipation, all evaluated independently from the recorded states and the
     kernel's pressure p(x), integrated over an oscillating run (no closure)."""
-    from phonation_sweep.physics.geometry import surface
     P_lung, R_sub, L_sub = 900.0, 2e4, 580.0
     p = preset.with_overrides({"inlet": "pressure", "R_sub": R_sub, "L_sub": L_sub, **supra})
     m = Model.from_params(p)
     ds = simulate(m, None, 0.06, P_lung=P_lung, initial="equilibrium", perturbation=3e-5)
     assert ds.attrs["n_impacts"] == 0 and ds.gap.values.min() > 1e-4
-    geo, rho, nu, kp = m.geometry, p.fluid.rho, p.fluid.nu, p.fluid.poiseuille_coefficient
-    h2 = 2 * p.geometry.h
-    x, t = geo.x, ds.time.values
-    rows = []
-    for i in range(len(t)):
-        V = np.array([ds.V1.values[i], ds.V2.values[i]])
-        Vd = np.array([ds.V1_dot.values[i], ds.V2_dot.values[i]])
-        Qin = ds.Q_in.values[i] / h2
-        ld = m.loads(np.r_[V, Vd, Qin], P_lung, phase=1)
-        xfs = ld["x_FS"]
-        k = np.searchsorted(x, xfs, side="right")
-        xs = np.r_[x[:k], xfs]
-        H = geo.height(V)
-        u = (Qin + Vd @ geo.Phi) / H
-        Hf = geo.H0 - surface(xfs, V[0], V[1], geo.coef)[0]
-        uf = ld["Q_FS"] / Hf
-        dHf = -(Vd @ np.array([np.interp(xfs, x, geo.phi[0]), np.interp(xfs, x, geo.phi[1])]))
-        rows.append((np.trapezoid(np.r_[(0.5 * rho * u**2 * H)[:k], 0.5 * rho * uf**2 * Hf], xs),
-                     np.trapezoid(np.r_[(kp * rho * nu * u**2 / H)[:k], kp * rho * nu * uf**2 / Hf], xs),
-                     np.trapezoid(np.r_[(ld["p"] * -(Vd @ geo.phi))[:k], ld["p_FS"] * dHf], xs),
-                     (ld["P_sub"] + 0.5 * rho * u[0] ** 2) * Qin,
-                     (ld["p_FS"] + 0.5 * rho * uf**2) * ld["Q_FS"], 0.5 * rho * uf**2 * Hf))
-    KE, D, wall, into, out, e_fs = np.array(rows).T
-    moving_boundary = -e_fs * np.gradient(ds.x_FS.values, t)   # the separation point moves
-    channel = (KE[-1] - KE[0]) + np.trapezoid(out + moving_boundary + wall + D, t)
-    assert np.trapezoid(into, t) == pytest.approx(channel, rel=1e-6)
-    assert abs(np.trapezoid(into, t) - channel) < 5e-3 * np.trapezoid(np.abs(wall), t)
+    b = channel_energy_budget(m, ds, P_lung)
+    assert b["into"] == pytest.approx(b["channel"], rel=1e-6)
+    assert abs(b["into"] - b["channel"]) < 5e-3 * b["wall_abs"]
     # and the lung side, per unit depth of the half channel (U = 2 h Q)
-    U, Ps = ds.Q_in.values, ds.P_sub.values
-    lung = np.trapezoid(P_lung * U, t)
-    assert lung == pytest.approx(np.trapezoid(R_sub * U**2 + Ps * U, t) + 0.5 * L_sub * (U[-1]**2 - U[0]**2),
-                                 rel=1e-6)
+    assert b["lung"] == pytest.approx(b["lung_side"], rel=1e-6)
 
 
 def test_study_nonlinear_runs_driven_by_the_lung_pressure():
