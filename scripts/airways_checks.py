@@ -6,6 +6,7 @@ inlet reads none of the other inlets' parameters) and ``maps`` (the summary of t
 """
 import io
 import sys
+from pathlib import Path
 
 import numpy as np
 
@@ -191,6 +192,8 @@ def _cube(path):
     import tomllib
     import xarray as xr
 
+    if not Path(path).exists():
+        raise SystemExit(f"error: {path} not found: run `make airways` first (about a minute)")
     ds = xr.open_dataset(path).load()
     if ds.attrs.get("preset") != PRESET:
         raise SystemExit(f"error: {path} is for preset {ds.attrs.get('preset')!r}, not {PRESET!r}: rerun make airways")
