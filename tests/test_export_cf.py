@@ -11,7 +11,7 @@ import xarray as xr
 from phonation_sweep.io.output import decode_cube
 
 from phonation_sweep.cli import main
-from phonation_sweep.io.output import write_netcdf_atomic
+from phonation_sweep.io.output import open_run, write_netcdf_atomic, write_run_atomic
 from phonation_sweep.solvers.simulate import simulate
 from phonation_sweep.sweeps.study import parse_study
 from phonation_sweep.sweeps.sweep import run_sweep
@@ -49,17 +49,41 @@ def test_export_csv_one_row_per_point_units_in_header(tmp_path, capsys):
 
 
 @pytest.fixture(scope="module")
-def run_file(tmp_path_factory, preset):
-    return write_netcdf_atomic(simulate(preset, 2.8, 0.01), tmp_path_factory.mktemp("cf") / "run.nc")
+def run_ds(preset):
+    return simulate(preset, 2.8, 0.01)
 
 
-def test_single_run_time_coordinate_attributes(run_file):
+@pytest.fixture(scope="module")
+def run_file(tmp_path_factory, run_ds):
+    return write_run_atomic(run_ds, tmp_path_factory.mktemp("cf") / "run.nc")
+
+
+def test_single_run_time_is_a_coordinate_in_seconds_without_fill_value(run_file):
     import netCDF4
 
     with netCDF4.Dataset(run_file) as nc:
         t = nc.variables["time"]
         assert "_FillValue" not in t.ncattrs()
-        assert t.standard_name == "time" and t.axis == "T" and t.units == "s"
+        assert t.dimensions == ("sample",) and t.units == "s" and "since" not in t.units
+        assert "standard_name" not in t.ncattrs() and "axis" not in t.ncattrs()   # a duration, not a date
+        assert "time" in nc.variables["w1"].coordinates.split()
+
+
+def test_plain_xarray_reads_the_run_time_as_float_seconds(run_file, run_ds):
+    with xr.open_dataset(run_file) as ds:
+        assert ds.time.dtype == np.float64 and ds.time.attrs["units"] == "s"
+        np.testing.assert_array_equal(ds.time.values, run_ds.time.values)
+        np.testing.assert_array_equal(ds.w1.values, run_ds.w1.values)
+        back = ds.swap_dims(sample="time")     # the documented one-liner gives simulate's layout
+        assert back.sel(time=slice(0.005, None)).sizes["time"] == int((run_ds.time >= 0.005).sum())
+
+
+def test_open_run_gives_back_the_in_memory_layout(run_file, run_ds, tmp_path):
+    back = open_run(run_file)
+    assert list(back.indexes) == ["time"] and back.w1.dims == ("time",)
+    xr.testing.assert_identical(back.drop_attrs(), run_ds.drop_attrs())
+    old = write_netcdf_atomic(run_ds, tmp_path / "old.nc")      # a file of the former layout still reads
+    xr.testing.assert_identical(open_run(old).drop_attrs(), run_ds.drop_attrs())
 
 
 def _cf_high_priority(path, tmp_path) -> list[str]:
@@ -73,15 +97,20 @@ def _cf_high_priority(path, tmp_path) -> list[str]:
     return [m for r in res["high_priorities"] for m in r["msgs"]]
 
 
-def test_cf_checker_finds_neither_fill_value_nor_missing_standard_name_on_time(run_file, tmp_path):
-    msgs = _cf_high_priority(run_file, tmp_path)
-    assert not [m for m in msgs if "_FillValue" in m or "standard_name" in m], msgs
-
-
-@pytest.mark.xfail(strict=True, reason="CF wants time units '<unit> since <epoch>'; the run's time stays "
-                                       "seconds from its start ('s') so that xarray does not decode it as dates")
 def test_cf_checker_has_no_high_priority_failures_on_a_run(run_file, tmp_path):
     assert _cf_high_priority(run_file, tmp_path) == []
+
+
+@pytest.mark.parametrize("attrs, expect", [
+    ({"units": "s", "standard_name": "time", "axis": "T"}, "since"),   # the layout before: a 'time' dimension
+    ({"units": "s", "long_name": "time"}, "standard_name='time'"),      # ... without the date it lacks
+])
+def test_cf_checker_fails_a_time_dimension_in_plain_seconds(run_ds, tmp_path, attrs, expect):
+    """The check above can fail: a run whose dimension is 'time' in plain seconds is refused."""
+    ds = run_ds.copy()
+    ds["time"].attrs = attrs
+    msgs = _cf_high_priority(write_netcdf_atomic(ds, tmp_path / "old.nc"), tmp_path)
+    assert any(expect in m for m in msgs), msgs
 
 
 def test_cf_checker_passes_a_sweep_cube(tmp_path):

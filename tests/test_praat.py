@@ -54,10 +54,10 @@ def test_praat_F0_of_our_wav_equals_our_F0(run, tmp_path, calibrated):
 
 def test_cli_audio_calibrated(run, tmp_path, capsys):
     from phonation_sweep.cli import main
-    from phonation_sweep.io.output import write_netcdf_atomic
+    from phonation_sweep.io.output import write_run_atomic
 
     ds, _ = run
-    nc = write_netcdf_atomic(ds, tmp_path / "r.nc")
+    nc = write_run_atomic(ds, tmp_path / "r.nc")
     assert main(["audio", str(nc), "--calibrated", "--out", str(tmp_path / "pa.wav")]) == 0
     assert "Pa" in capsys.readouterr().out
     assert wavfile.read(tmp_path / "pa.wav")[1].dtype == np.float32

@@ -6,9 +6,9 @@ from .common import UsageError, check_out_path, print_json
 
 def _load_run(path: str):
     """A run Dataset from a netCDF file written by ``simulate`` (UsageError if it is missing)."""
-    from ..io.output import open_netcdf
+    from ..io.output import open_run
 
-    ds = open_netcdf(path, "run file", load=True)
+    ds = open_run(path)
     if "time" not in ds.dims:
         raise UsageError(f"{path}: not a run file (it has no time axis); give a file written by "
                          "'phonation-sweep simulate'")

@@ -28,7 +28,7 @@ def register_simulate(sub) -> None:
 
 
 def _cmd_simulate(args) -> int:
-    from ..io.output import write_netcdf_atomic
+    from ..io.output import write_run_atomic
     from ..solvers.simulate import simulate
 
     from pathlib import Path
@@ -48,7 +48,7 @@ def _cmd_simulate(args) -> int:
     ds = simulate(params, args.U0, args.duration, U0_end=args.U0_end, initial=args.initial,
                   perturbation=args.perturbation, output_every=args.output_every, progress=True,
                   P_lung=args.P_lung, P_lung_end=args.P_lung_end)
-    write_netcdf_atomic(ds, args.out)
+    write_run_atomic(ds, args.out)
     why = f" ({ds.attrs['message']})" if ds.attrs.get("message") else ""
     print(f"{args.out}: status {ds.attrs['status']}{why}, {ds.sizes['time']} samples, "
           f"{int(ds.attrs['n_impacts'])} impacts")

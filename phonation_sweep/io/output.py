@@ -96,6 +96,44 @@ def write_netcdf_atomic(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     return Path(path)
 
 
+# A run's file layout.  CF-1.8 (and the IOOS compliance checker) require a dimension named ``time`` to
+# be a calendar time coordinate ("<unit> since <date>", which xarray decodes to datetimes); a simulation
+# has no date, and its readers want seconds.  So a run file stores its samples along the dimension
+# ``sample`` with ``time(sample)`` an auxiliary coordinate in plain seconds from the start of the run
+# (a duration, no standard_name): ``xr.open_dataset(run).time`` is float seconds, and ``open_run`` (or
+# ``ds.swap_dims(sample="time")``) gives back the in-memory layout of ``simulate`` (dimension ``time``).
+RUN_SAMPLE_DIM = "sample"
+
+
+def run_to_file_layout(ds: xr.Dataset) -> xr.Dataset:
+    """A run Dataset (dimension ``time``) in its file layout: dimension ``sample``, ``time(sample)``
+    an auxiliary coordinate in s.  Anything without a ``time`` dimension is returned unchanged."""
+    if "time" not in ds.dims:
+        return ds
+    out = ds.drop_indexes("time").rename_dims({"time": RUN_SAMPLE_DIM})
+    out["time"].encoding["_FillValue"] = None    # CF: a coordinate has no missing values
+    return out
+
+
+def run_from_file_layout(ds: xr.Dataset) -> xr.Dataset:
+    """The in-memory layout (dimension ``time``, indexed) of a run read from a file; files written
+    before the ``sample`` layout (dimension ``time`` already) are returned unchanged."""
+    if RUN_SAMPLE_DIM in ds.dims and "time" in ds.variables and ds["time"].dims == (RUN_SAMPLE_DIM,):
+        return ds.swap_dims({RUN_SAMPLE_DIM: "time"})
+    return ds
+
+
+def write_run_atomic(ds: xr.Dataset, path: str | os.PathLike) -> Path:
+    """Write a run Dataset of ``simulate`` atomically in its file layout (see ``run_to_file_layout``)."""
+    return write_netcdf_atomic(run_to_file_layout(ds), path)
+
+
+def open_run(path: str | os.PathLike, load: bool = True) -> xr.Dataset:
+    """A run file written by ``write_run_atomic`` (or an older one) in the layout of ``simulate``:
+    dimension ``time`` in s from the start of the run (FileFormatError if missing/unreadable)."""
+    return run_from_file_layout(open_netcdf(path, "run file", load=load))
+
+
 def params_attrs(flat: Mapping[str, Any]) -> dict[str, Any]:
     """Parameters as netCDF-safe attributes named ``param_<name>`` (bools as 0/1)."""
     out = {}

@@ -485,8 +485,10 @@ def _dataset(model, ts, ys, ph, diag, work, ev_t, ev_k, U0, U0_rate, status, mes
                                    "volume flow of the source feeding the subglottal cavity")
     else:
         data["P_lung"] = var(U0 + U0_rate * ts, "Pa", "lung pressure")
-    ds = xr.Dataset(data, coords={"time": ("time", ts, {"units": "s", "long_name": "time",
-                                                         "standard_name": "time", "axis": "T"})})
+    # time from the start of the run, a duration: no calendar date, so no standard_name "time" (which CF
+    # reserves for "<unit> since <date>"); see io.output.run_to_file_layout for the file layout
+    ds = xr.Dataset(data, coords={"time": ("time", ts, {"units": "s",
+                                                         "long_name": "time since the start of the simulation"})})
     ds["time"].encoding["_FillValue"] = None    # CF: a coordinate has no missing values
     flat = p.flat()
     attrs = cf_attributes(
