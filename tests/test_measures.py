@@ -194,6 +194,23 @@ def test_decayed_oscillation_is_at_rest():
     assert m["transient_length"] == pytest.approx(0.01 * math.log(A0 / 1e-7), abs=0.01)
 
 
+def test_a_run_at_rest_has_its_time_means_and_says_why_the_rest_is_nan():
+    t = time_axis()
+    gap = G0 + A0 * np.exp(-t / 0.01) * np.sin(2 * np.pi * 150 * t)
+    m = vibration_measures(synthetic_run(t, gap))
+    rest = t >= t[0] + m["transient_length"]
+    assert m["mean_flow"] == pytest.approx(np.mean(2 * H * gap[rest] * U_GLOTTIS), rel=1e-9)
+    assert m["mean_P_sub"] == pytest.approx(300.0) and m["mean_impact_stress"] == 0.0   # never in contact
+    nan = {k for k in MEASURE_UNITS if isinstance(m[k], float) and math.isnan(m[k])}
+    assert {"F0", "period", "jitter", "SPL"} <= nan and "mean_flow" not in nan
+    assert all(k in m["nan_reason"] for k in nan) and "at rest" in m["nan_reason"], m["nan_reason"]
+    run = synthetic_run(t, G0 + A0 * np.sin(2 * np.pi * 150 * t))
+    assert "peak_contact_width: the run has no contact_radius" in vibration_measures(run)["nan_reason"]
+    run.attrs["contact_radius"] = 1e-3
+    periodic = vibration_measures(run)
+    assert periodic["nan_reason"] == "" and periodic["state"] == "periodic"
+
+
 @pytest.mark.parametrize("status", ["blew_up", "failed"])
 def test_bad_status_gives_nan_not_error(status):
     t = time_axis()
@@ -281,9 +298,21 @@ def test_simulated_run_too_short_to_settle_says_so(sim):
     assert not m["settled"] and m["state"] == "unsettled" and math.isnan(m["F0"])
 
 
-def test_simulated_subcritical_run_comes_to_rest(sim):
-    m = vibration_measures(sim(0.8 * 2.25, 0.3))    # 0.8 U0,crit: the leading mode decays
+def test_simulated_subcritical_run_comes_to_rest_at_the_static_equilibrium(sim):
+    from phonation_sweep.physics.model import Model
+    from phonation_sweep.physics.presets import get_preset
+    from phonation_sweep.solvers.equilibrium import static_equilibrium
+
+    U0 = 0.8 * 2.25                                   # 0.8 U0,crit: the leading mode decays
+    m = vibration_measures(sim(U0, 0.3))
     assert m["state"] == "rest" and m["amplitude"] == 0
+    # the means at rest are those of the static equilibrium (a second method): the inlet flow
+    # 2 h U0 H0 of the flow inlet and the steady subglottal pressure there
+    model = Model.from_params(get_preset("sidlof2005"))
+    y = np.zeros(model.n_state)
+    y[:2] = static_equilibrium(model, U0)
+    assert m["mean_flow"] == pytest.approx(2 * model.params.geometry.h * model.flow_factor * U0, rel=1e-9)
+    assert m["mean_P_sub"] == pytest.approx(model.loads(y, U0)["P_sub"], rel=1e-4)
 
 
 # --- command line ----------------------------------------------------------------------------

@@ -8,13 +8,15 @@ mean; a periodic orbit of period k cycles (k <= ``max_multiplicity``, e.g. perio
 settled too, the spread then being taken over every k-th cycle.  The *transient* ends at the start
 of the first window of cycles from which every later window is settled; the measures average over
 the cycles from there to the end.  A run whose oscillation has died away below ``min_amplitude`` is
-reported as settled at ``state = "rest"`` with zero amplitude and NaN for the cycle measures.
+reported as settled at ``state = "rest"`` with zero amplitude, the time means (``mean_flow``,
+``mean_P_sub``) over the rest, and NaN for the measures of a cycle, which do not exist there.
 
 A run that does not settle, whose inlet velocity ``U0`` changes by more than ``rtol`` over the
 cycles that look settled (a ramp: ``state = "ramp"``), or whose ``status`` attribute is not
 ``"ok"`` gives
 ``settled = False`` and NaN for every number; :func:`vibration_measures` never raises for a bad
-run, only for a Dataset that lacks the variables it needs.
+run, only for a Dataset that lacks the variables it needs.  ``nan_reason`` names every NaN measure
+and why it does not exist ("" when there is none).
 """
 from __future__ import annotations
 
@@ -60,6 +62,7 @@ MEASURE_UNITS: dict[str, str] = {
     "settled": "",
     "regular": "",
     "state": "",
+    "nan_reason": "",
 }
 
 MEASURE_LONG_NAMES: dict[str, str] = {
@@ -93,15 +96,40 @@ MEASURE_LONG_NAMES: dict[str, str] = {
     "settled": "the run reached a steady state (periodic or rest)",
     "regular": "settled, period one, and the same number of impacts in every cycle",
     "state": "periodic | subharmonic | rest | unsettled | ramp | blew_up | failed",
+    "nan_reason": "the measures that are NaN and why they do not exist for this run (\"\" if none)",
 }
 
-_NUMERIC = [k for k, u in MEASURE_UNITS.items() if k not in ("settled", "regular", "state")]
+_NUMERIC = [k for k, u in MEASURE_UNITS.items() if k not in ("settled", "regular", "state", "nan_reason")]
+
+#: why the measures of a run in each state are NaN (the periodic states explain theirs one by one)
+_WHY_NAN = {
+    "rest": "no oscillation (the run is at rest), so no cycle to measure",
+    "unsettled": "the run did not settle (no n_settle cycles alike within rtol)",
+    "ramp": "the drive changes over the cycles (a ramp), so there is no steady state to average",
+    "blew_up": "the simulation blew up (see the run's message attribute)",
+    "failed": "the run failed or has non-finite samples (see the run's message attribute)",
+}
+
+
+def _explain(out: dict, why: dict[str, str] | None = None) -> dict:
+    """Set ``nan_reason``: each NaN measure with the reason from ``why`` (by name), else the
+    reason of the run's state."""
+    why = {"peak_penetration_over_radius": "the run has no contact_radius attribute",
+           "peak_contact_width": "the run has no contact_radius attribute", **(why or {})}
+    groups: dict[str, list[str]] = {}
+    for k in _NUMERIC:
+        if isinstance(out[k], float) and math.isnan(out[k]):
+            state_why = _WHY_NAN.get(out["state"], "not computable from this run")
+            r = why.get(k, state_why) if out["state"] in ("periodic", "subharmonic", "rest") else state_why
+            groups.setdefault(r, []).append(k)
+    out["nan_reason"] = "; ".join(f"{', '.join(ks)}: {r}" for r, ks in groups.items())
+    return out
 
 
 def _empty(state: str) -> dict:
     out: dict = {k: math.nan for k in _NUMERIC}
     out.update(settled=False, regular=False, state=state)
-    return out
+    return _explain(out)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -279,7 +307,8 @@ def vibration_measures(ds: xr.Dataset, *, n_settle: int = 5, rtol: float = 0.01,
             if np.ptp(u) > rtol * abs(np.mean(u)):
                 return _empty("ramp")  # the drive (U0 or P_lung) changes over the "settled" cycles
     out = _cycle_measures(ds, t, g, cyc, i0, open_threshold, bandwidth)
-    out["SPL"] = _spl(ds, cyc.start[i0], cyc.start[-1], distance, bandwidth)
+    why = out.pop("_why")
+    out["SPL"], why["SPL"] = _spl(ds, cyc.start[i0], cyc.start[-1], distance, bandwidth)
     out["transient_length"] = float(cyc.start[i0] - t[0])
     out["n_cycles"] = float(n_used)
     out["period_multiplicity"] = float(k)
@@ -287,20 +316,31 @@ def vibration_measures(ds: xr.Dataset, *, n_settle: int = 5, rtol: float = 0.01,
     out["state"] = "periodic" if k == 1 else "subharmonic"
     same_impacts = out.pop("_same_impacts")
     out["regular"] = bool(k == 1 and same_impacts)
-    return out
+    return _explain(out, why)
 
 
-def _spl(ds, t0: float, t1: float, distance: float, bandwidth) -> float:
-    """SPL [dB re 20 uPa] of the radiated pressure over [t0, t1]; NaN without an air density."""
+def _spl(ds, t0: float, t1: float, distance: float, bandwidth) -> tuple[float, str]:
+    """SPL [dB re 20 uPa] of the radiated pressure over [t0, t1], and why it is NaN (no air
+    density, sampled too coarsely for the band limit) or ""."""
     from .sound import P_REF, radiated_pressure
 
     try:
         p = radiated_pressure(ds, distance, bandwidth)
-    except ValueError:
-        return math.nan
+    except ValueError as exc:
+        return math.nan, str(exc)
     part = p.sel(time=slice(t0, t1)).values
     rms = float(np.sqrt(np.mean((part - part.mean()) ** 2))) if len(part) else 0.0
-    return 20 * math.log10(rms / P_REF) if rms > 0 else -math.inf
+    return (20 * math.log10(rms / P_REF) if rms > 0 else -math.inf), ""
+
+
+def _time_means(ds, span: np.ndarray) -> dict:
+    """``mean_flow`` (the inlet flow Q_in if recorded, else the throat flow) and ``mean_P_sub``
+    over the samples ``span`` (NaN for mean_P_sub if the run has no P_sub)."""
+    flow = ds["Q_in"] if "Q_in" in ds.variables else ds["flow_rate"]
+    mean_flow = float(np.asarray(flow.values, dtype=float)[span].mean()) if span.any() else math.nan
+    mean_psub = (float(np.asarray(ds["P_sub"].values, dtype=float)[span].mean())
+                 if "P_sub" in ds.variables and span.any() else math.nan)
+    return {"mean_flow": mean_flow, "mean_P_sub": mean_psub}
 
 
 def _rest(ds, t, g, cyc, min_amplitude) -> dict:
@@ -310,12 +350,15 @@ def _rest(ds, t, g, cyc, min_amplitude) -> dict:
     area = np.asarray(ds["glottal_area"].values, dtype=float)
     stress = np.asarray(ds["impact_stress"].values, dtype=float)
     tail = t >= t_rest
+    in_c = tail & (np.asarray(ds["in_contact"].values) > 0.5)
     out.update(amplitude=0.0, amplitude_w1=0.0, amplitude_w2=0.0, jitter=math.nan,
                max_glottal_area=float(area[tail].max()), peak_impact_stress=float(stress[tail].max()),
+               mean_impact_stress=float(stress[in_c].mean()) if in_c.any() else 0.0,
                **_penetration(ds, float(max(-g[tail].min(), 0.0))),
+               **_time_means(ds, tail),
                contact_time_per_period=math.nan, impacts_per_period=0.0,
                transient_length=float(t_rest - t[0]), n_cycles=0.0, settled=True)
-    return out
+    return _explain(out, {"SPL": "no oscillation (the run is at rest), so no sound (its level is -inf dB)"})
 
 
 def contact_intervals(ds, t) -> np.ndarray:
@@ -357,9 +400,9 @@ def _cycle_measures(ds, t, g, cyc: _Cycles, i0: int, open_threshold: float, band
     from .sound import band_limited_flow
     try:
         Qf = band_limited_flow(ds, bandwidth)
-        decl = -np.diff(Qf) / np.diff(t)
-    except ValueError:
-        decl = np.full(len(t) - 1, np.nan)
+        decl, no_mfdr = -np.diff(Qf) / np.diff(t), "no closing phase in the settled cycles"
+    except ValueError as exc:
+        decl, no_mfdr = np.full(len(t) - 1, np.nan), str(exc)
     step = np.where((Q[:-1] > 0) & (Q[1:] <= 0), Q[:-1], 0.0)
 
     def per_cycle(f):
@@ -412,10 +455,10 @@ def _cycle_measures(ds, t, g, cyc: _Cycles, i0: int, open_threshold: float, band
 
     Pm = float(P.mean())
     span = (t >= edges[0]) & (t < edges[-1])
-    flow = ds["Q_in"] if "Q_in" in ds.variables else ds["flow_rate"]
-    mean_flow = float(np.asarray(flow.values, dtype=float)[span].mean()) if span.any() else math.nan
-    mean_psub = (float(np.asarray(ds["P_sub"].values, dtype=float)[span].mean())
-                 if "P_sub" in ds.variables and span.any() else math.nan)
+    why = {"jitter": "one settled cycle only", "shimmer": "one settled cycle only",
+           "mean_P_sub": "the run has no P_sub variable",
+           "MFDR": no_mfdr,
+           "speed_quotient": "no closing time in the cycles"}
     return {
         "F0": 1.0 / Pm,
         "period": Pm,
@@ -436,9 +479,9 @@ def _cycle_measures(ds, t, g, cyc: _Cycles, i0: int, open_threshold: float, band
         "impacts_per_period": float(n_imp.mean()),
         "jitter": 100.0 * float(np.mean(np.abs(np.diff(P)))) / Pm if nc > 1 else math.nan,
         "shimmer": 100.0 * float(np.mean(np.abs(np.diff(A)))) / float(A.mean()) if nc > 1 else math.nan,
-        "mean_flow": mean_flow,
-        "mean_P_sub": mean_psub,
+        **_time_means(ds, span),
         "_same_impacts": bool(np.all(n_imp == n_imp[0])),
+        "_why": why,
     }
 
 

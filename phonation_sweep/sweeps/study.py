@@ -453,7 +453,7 @@ def _nonlinear(spec: Any, threshold: ThresholdSpec | None, axes: tuple[Axis, ...
         raise StudyError(f"[nonlinear] measures must be a non-empty list of names, got {measures!r}")
     units = measure_units()
     if units is not None:
-        known = [m for m in units if m != "state"]  # state is always kept, as run_state
+        known = [m for m in units if m not in ("state", "nan_reason")]  # state is kept, as run_state
         bad = [m for m in measures if m not in known]
         if bad:
             raise StudyError(f"[nonlinear] unknown measure(s) {', '.join(bad)}: known are {', '.join(known)}")
