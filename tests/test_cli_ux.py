@@ -232,6 +232,44 @@ def test_progress_line_is_real_time_factor_and_rare(monkeypatch, capsys, preset)
     assert all(ln.strip().startswith("simulated ") and "x real time" in ln and "s/s" not in ln for ln in lines)
 
 
+def test_simulate_time_left_is_timed_after_the_warm_up_segment(monkeypatch, capsys, preset):
+    import re
+
+    import phonation_sweep.solvers.simulate as sim
+
+    # the clock: 0 at the start, 20 s for the first segment (numba compile / cache load), then 0.5 s
+    # for each later segment of 0.05 s simulated, so the true time left after segment k is (20 - k) 0.5 s
+    clock = iter([0.0] + [20.0 + 0.5 * k for k in range(100)])
+    monkeypatch.setattr(sim._time, "perf_counter", lambda: float(next(clock)))
+    sim.simulate(preset, 2.8, 1.0, progress=True)
+    lines = [ln.strip() for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert lines[0].startswith("simulated 0.050 of 1.000 s") and "estimating" in lines[0], lines
+    timed = [(float(m[1]), float(m[2])) for ln in lines[1:]
+             for m in [re.search(r"simulated ([\d.]+) of .*, ([\d.]+) s left", ln)] if m]
+    assert len(timed) == len(lines) - 1 >= 2, lines
+    for t, left in timed:
+        assert left == pytest.approx((1.0 - t) / 0.05 * 0.5, abs=0.51), (t, left, lines)
+
+
+def test_sweep_time_left_is_timed_after_the_first_chunk():
+    import io
+
+    from phonation_sweep.sweeps.sweep import Progress
+
+    now = [0.0]
+    out = io.StringIO()
+    prog = Progress("p", 10, interval=3.0, stream=out, clock=lambda: now[0])
+    now[0] = 30.0                       # the first chunk: worker start-up and compilation
+    prog.update(1)
+    for _ in range(9):                  # then 1 point every 4 s
+        now[0] += 4.0
+        prog.update(1)
+    lines = out.getvalue().splitlines()
+    assert "1/10 points" in lines[0] and "estimating" in lines[0] and "s left" not in lines[0], lines
+    assert "2/10 points" in lines[1] and "32s left" in lines[1], lines    # 8 points at 4 s
+    assert "10/10 points" in lines[-1] and "0s left" in lines[-1]
+
+
 def test_a_cube_given_as_a_run_is_one_line_exit_2(tmp_path, capsys):
     import xarray as xr
 

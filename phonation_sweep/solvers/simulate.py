@@ -378,7 +378,7 @@ def simulate(params: ModelParams | Model, U0: float | None, duration: float, *, 
     w = np.zeros(2)
     status = 0
     wall0 = _time.perf_counter()
-    last_print = wall0
+    prog = _Progress(duration, wall0) if progress else None
     while t < duration and status == 0:
         t1 = min(duration, t + seg)
         if duration - t1 < 1e-12 * duration:
@@ -390,8 +390,8 @@ def simulate(params: ModelParams | Model, U0: float | None, duration: float, *, 
         chunks.append((ts[:n_out].copy(), ys[:n_out].copy(), ph[:n_out].copy(), ws[:n_out].copy()))
         events.append((ev_t[:n_ev].copy(), ev_k[:n_ev].copy()))
         t = t1
-        if progress:
-            last_print = _progress_line(t, duration, wall0, last_print)
+        if prog is not None:
+            prog.update(t)
     if status == 2:
         message = f"blew up at t = {chunks[-1][0][-1]:.6g} s (non-finite or runaway displacement)"
     ts = np.concatenate([c[0] for c in chunks])
@@ -413,19 +413,30 @@ def simulate(params: ModelParams | Model, U0: float | None, duration: float, *, 
 PROGRESS_INTERVAL = 3.0
 
 
-def _progress_line(t: float, duration: float, wall0: float, last: float) -> float:
-    """Print ``simulated X of Y s, Z x real time, N s left`` to stderr if PROGRESS_INTERVAL has
-    passed since ``last`` (and never for the final segment: the caller reports the result).
-    Returns the time of the last line."""
-    now = _time.perf_counter()
-    if now - last < PROGRESS_INTERVAL or t >= duration:
-        return last
-    el = now - wall0
-    rate = t / el if el > 0 else float("inf")
-    left = (duration - t) / rate if rate > 0 else float("inf")
-    print(f"  simulated {t:.3f} of {duration:.3f} s, {rate:.3g}x real time, {left:.0f} s left",
-          file=sys.stderr, flush=True)
-    return now
+class _Progress:
+    """Progress lines of :func:`simulate` on stderr: ``simulated X of Y s, Z x real time, N s left``
+    at most every PROGRESS_INTERVAL s (never for the final segment: the caller reports the result).
+    The speed is measured from the end of the first segment on, since the first one includes the
+    numba compilation or cache load; before a second segment has been timed the line says
+    ``estimating``."""
+
+    def __init__(self, duration: float, wall0: float):
+        self.duration, self.last, self.warm = duration, wall0, None
+
+    def update(self, t: float) -> None:
+        now = _time.perf_counter()
+        if self.warm is None:
+            self.warm = (t, now)          # end of the warm-up segment: timing starts here
+        if now - self.last < PROGRESS_INTERVAL or t >= self.duration:
+            return
+        self.last = now
+        t_w, wall_w = self.warm
+        if t > t_w and now > wall_w:
+            rate = (t - t_w) / (now - wall_w)
+            tail = f"{rate:.3g}x real time, {(self.duration - t) / rate:.0f} s left"
+        else:
+            tail = "estimating the time left (the first segment includes the numba compilation)"
+        print(f"  simulated {t:.3f} of {self.duration:.3f} s, {tail}", file=sys.stderr, flush=True)
 
 
 def _dataset(model, ts, ys, ph, diag, work, ev_t, ev_k, U0, U0_rate, status, message, initial, time_wall,

@@ -209,28 +209,37 @@ def missing_chunks(study: Study, out: str | os.PathLike) -> list[int]:
 
 # -- progress ----------------------------------------------------------------------------------
 class Progress:
-    """Prints ``points done of total`` and the time left to stderr, at most every ``interval`` s."""
+    """Prints ``points done of total`` and the time left to stderr, at most every ``interval`` s.
+    The rate is timed from the first finished chunk on (the first one also pays for starting the
+    workers and compiling the kernels); until then the line says ``estimating``."""
 
     def __init__(self, name: str, total: int, done: int = 0, interval: float = 3.0, stream=None,
-                 enabled: bool = True):
+                 enabled: bool = True, clock=time.monotonic):
         self.name, self.total, self.done, self.interval = name, total, done, interval
-        self.enabled = enabled
-        self.start_done = done
-        self.t0 = self.last = time.monotonic()
+        self.enabled, self.clock = enabled, clock
+        self.warm: tuple[float, int] | None = None      # (time, points done) after the first chunk
+        self.t0 = self.last = clock()
         self.stream = stream if stream is not None else sys.stderr
         if done:
             self._print(f"resuming, {done} of {total} points already done")
 
     def update(self, n: int) -> None:
         self.done += n
-        now = time.monotonic()
-        if now - self.last >= self.interval or self.done >= self.total:
+        now = self.clock()
+        first = self.warm is None
+        if first:
+            self.warm = (now, self.done)
+        if first or now - self.last >= self.interval or self.done >= self.total:
             self.last = now
-            new, dt = self.done - self.start_done, now - self.t0
-            rate = new / dt if dt > 0 else math.inf
-            left = (self.total - self.done) / rate if rate > 0 else math.inf
-            self._print(f"{self.done}/{self.total} points ({100 * self.done / self.total:.0f}%), "
-                        f"{rate:.1f} points/s, {_fmt_time(left)} left, {_fmt_time(dt)} elapsed")
+            head = f"{self.done}/{self.total} points ({100 * self.done / self.total:.0f}%), "
+            new, dt = self.done - self.warm[1], now - self.warm[0]
+            if self.done >= self.total:
+                speed = f"{_fmt_time(0)} left"
+            elif new > 0 and dt > 0:
+                speed = f"{new / dt:.2g} points/s, {_fmt_time((self.total - self.done) * dt / new)} left"
+            else:
+                speed = "estimating the time left (the first chunk includes start-up and compilation)"
+            self._print(f"{head}{speed}, {_fmt_time(now - self.t0)} elapsed")
 
     def _print(self, text: str) -> None:
         if self.enabled:
