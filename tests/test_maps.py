@@ -148,3 +148,28 @@ def test_sel_outside_the_cube_is_an_error_naming_the_range(cube):
     with xr.open_dataset(cube) as ds:
         with pytest.raises(MapError, match="frequency_scale = 7 is out of range: the cube has frequency_scale from 1 to 1.25"):
             map_figure(ds, "eta", "gap", "U0_crit", {"frequency_scale": 7.0})
+
+
+def test_default_map_names_carry_the_selection_so_slices_do_not_overwrite(cube, tmp_path, capsys):
+    import shutil
+
+    local = Path(shutil.copy(cube, tmp_path / "synthetic.nc"))    # default names go beside the cube
+    base = ["plot", "map", str(local), "--x", "eta", "--y", "frequency_scale", "--var", "U0_crit"]
+    written = []
+    for sel in (["gap=0.1mm"], ["gap=0.5mm"], ["gap=5e-4"], []):
+        assert main(base + [a for s in sel for a in ("--sel", s)]) == 0
+        written.append(Path(capsys.readouterr().out.split()[0]))
+    # the nearest grid value in the study's unit; the same slice in SI names the same file
+    assert [p.name for p in written] == ["synthetic_U0_crit_eta_frequency_scale_gap0.1mm.png",
+                                         "synthetic_U0_crit_eta_frequency_scale_gap0.5mm.png",
+                                         "synthetic_U0_crit_eta_frequency_scale_gap0.5mm.png",
+                                         "synthetic_U0_crit_eta_frequency_scale.png"]
+    assert all(p.is_file() for p in written)
+    out = tmp_path / "mine.png"                                   # an explicit --out is kept as given
+    assert main(base + ["--sel", "gap=0.1mm", "--out", str(out)]) == 0 and out.is_file()
+    assert capsys.readouterr().out.split()[0] == str(out)
+    line = ["plot", "line", str(local), "--x", "eta", "--var", "U0_crit", "--sel", "frequency_scale=1.25",
+            "--sel", "gap=0.1mm"]
+    assert main(line) == 0
+    assert Path(capsys.readouterr().out.split()[0]).name == \
+        "synthetic_U0_crit_vs_eta_frequency_scale1.25_gap0.1mm.png"

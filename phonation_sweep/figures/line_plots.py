@@ -18,7 +18,7 @@ from typing import Mapping
 import numpy as np
 import xarray as xr
 
-from .maps import MapError, _display_unit, _label, default_pick, is_categorical, parse_sel
+from .maps import MapError, _display_unit, _label, default_pick, is_categorical, parse_sel, sel_suffix
 from .plots import save_figure
 
 #: more hue values than this get a colour bar instead of a legend entry each
@@ -158,13 +158,17 @@ def line_figure(ds: xr.Dataset, x: str, var: str, hue: str | None = None,
 def write_line(cube: str | os.PathLike, x: str, var: str, hue: str | None = None,
                sel: list[str] | None = None, out: str | os.PathLike | None = None) -> Path:
     """Draw :func:`line_figure` from the cube file and write it as PNG; return the path.
-    ``out`` defaults to ``<cube>_<var>_vs_<x>[_by_<hue>].png``."""
+    ``out`` defaults to ``<cube>_<var>_vs_<x>[_by_<hue>][<selection>].png`` (see
+    :func:`phonation_sweep.figures.maps.sel_suffix`)."""
     from ..io.output import open_netcdf
 
     if not Path(cube).is_file():
         raise MapError(f"cube {str(cube)!r} does not exist (write it with 'phonation-sweep sweep')")
     with open_netcdf(cube, "cube file") as ds:
-        fig, _ = line_figure(ds, x, var, hue, parse_sel(sel, ds))
+        sel_si = parse_sel(sel, ds)
+        fig, _ = line_figure(ds, x, var, hue, sel_si)
+        suffix = "" if out else sel_suffix(ds, sel_si)
     cube = Path(cube)
-    out = Path(out) if out else cube.with_name(f"{cube.stem}_{var}_vs_{x}" + (f"_by_{hue}" if hue else "") + ".png")
+    out = Path(out) if out else cube.with_name(f"{cube.stem}_{var}_vs_{x}" + (f"_by_{hue}" if hue else "")
+                                               + f"{suffix}.png")
     return save_figure(fig, out, dpi=120)

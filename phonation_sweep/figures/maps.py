@@ -52,6 +52,19 @@ def parse_sel(items: list[str] | None, ds: xr.Dataset) -> dict[str, float]:
     return out
 
 
+def sel_suffix(ds: xr.Dataset, sel: Mapping[str, float]) -> str:
+    """The part of a default file name that names a selection: ``_gap0.25mm_frequency_scale1.2``
+    (sorted by name; the grid value picked, nearest to the one asked, in the study's unit; only
+    letters, digits and ``.+-`` besides the ``_`` between names), or "" for no selection."""
+    parts = []
+    for name in sorted(sel):
+        value = float(ds[name].sel({name: sel[name]}, method="nearest").item())
+        factor, unit = _display_unit(ds[name])
+        unit = "" if unit in ("1", "") else re.sub(r"[^A-Za-z0-9.+-]+", "", unit.replace("/", "per"))
+        parts.append(re.sub(r"[^A-Za-z0-9_.+-]+", "", f"{name}{value / factor:.6g}{unit}"))
+    return "".join(f"_{p}" for p in parts)
+
+
 def _minor_log_label(v: float, _pos=None) -> str:
     """Label minor ticks of a log axis at mantissas 2 and 5 only."""
     mant = v / 10 ** np.floor(np.log10(v)) if v > 0 else 0
@@ -416,7 +429,8 @@ def write_map(cube: str | os.PathLike, x: str, y: str, var: str = "U0_crit",
               sel: list[str] | Mapping[str, float] | None = None, out: str | os.PathLike | None = None) -> Path:
     """Draw the map of ``var`` from the cube file and write it as PNG (atomically); return the path.
 
-    ``out`` defaults to ``<cube>_<var>_<x>_<y>.png`` beside the cube.
+    ``out`` defaults to ``<cube>_<var>_<x>_<y>[<selection>].png`` beside the cube, the selection
+    named by :func:`sel_suffix` so that maps of different slices do not overwrite each other.
     """
     if not Path(cube).is_file():
         raise MapError(f"cube {str(cube)!r} does not exist (write it with 'phonation-sweep sweep')")
@@ -424,8 +438,9 @@ def write_map(cube: str | os.PathLike, x: str, y: str, var: str = "U0_crit",
     with open_netcdf(cube, "cube file") as ds:
         sel_si = parse_sel(sel, ds) if isinstance(sel, list) or sel is None else dict(sel)
         fig, _ = map_figure(ds, x, y, var, sel_si)
+        suffix = "" if out else sel_suffix(ds, sel_si)
     cube = Path(cube)
-    out = Path(out) if out else cube.with_name(f"{cube.stem}_{var}_{x}_{y}.png")
+    out = Path(out) if out else cube.with_name(f"{cube.stem}_{var}_{x}_{y}{suffix}.png")
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.{os.getpid()}.partial.png")
     try:
