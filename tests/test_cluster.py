@@ -99,9 +99,23 @@ def test_worker_killed_mid_sweep_loses_and_repeats_nothing(cluster, tmp_path, mo
                          "threshold": {"criticality": "none"}}, name="killed")   # 40 points, 14 chunks
     fn = functools.partial(__import__("cluster_points").logged_point, str(log), 0.05)
 
+    # the client saves chunks in this process: record which were saved before the kill
+    from phonation_sweep.sweeps.store import CheckpointStore
+    saved, saved_lock, saved_at_kill = [], threading.Lock(), set()
+    original_write = CheckpointStore.write
+
+    def recording_write(self, res, engine=""):
+        original_write(self, res, engine)
+        with saved_lock:
+            saved.append(res.k)
+
+    monkeypatch.setattr(CheckpointStore, "write", recording_write)
+
     def kill_when_a_third_is_done():
         _wait_for(lambda: log.exists() and len(log.read_text().splitlines()) >= study.n_points // 3, 60, "points")
-        os.kill(pids["wa"], signal.SIGKILL)
+        with saved_lock:
+            os.kill(pids["wa"], signal.SIGKILL)
+            saved_at_kill.update(saved)
 
     killer = threading.Thread(target=kill_when_a_third_is_done, daemon=True)
     monkeypatch.chdir(outdir)  # the client writes a relative path: only it knows where that is
@@ -110,14 +124,16 @@ def test_worker_killed_mid_sweep_loses_and_repeats_nothing(cluster, tmp_path, mo
     killer.join(timeout=5)
     assert workers["wa"].wait(timeout=10) == -signal.SIGKILL  # it really died mid-sweep
 
-    # every point computed; no finished chunk computed again: at most the one chunk that was in
-    # flight on the killed worker has points computed twice, and only the first time by it
+    # every point computed; no saved chunk computed again: only chunks the killed worker had
+    # computed (in flight, or finished but not yet gathered by the client: dask then reschedules
+    # them) have points computed twice, and only the first time by it
     lines = [tuple(map(int, ln.split())) for ln in log.read_text().splitlines()]
     counts = Counter(flat for flat, _ in lines)
     assert set(counts) == set(range(study.n_points))
     repeated = {flat for flat, n in counts.items() if n > 1}
     assert max(counts.values()) <= 2
-    assert len({flat // study.chunk_size for flat in repeated}) <= 1, sorted(repeated)
+    assert saved_at_kill, "no chunk was saved before the kill: the test did not test anything"
+    assert not {flat // study.chunk_size for flat in repeated} & saved_at_kill, (sorted(repeated), saved_at_kill)
     by_wa = {flat for flat, pid in lines if pid == pids["wa"]}
     assert by_wa and repeated <= by_wa
     assert {pid for _, pid in lines} == set(pids.values())  # both workers took part
