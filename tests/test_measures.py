@@ -325,3 +325,41 @@ def test_growth_rate_and_frequency_of_a_synthetic_oscillation():
     assert sigma == pytest.approx(12.5, rel=1e-3) and f == pytest.approx(150.0, rel=1e-3)
     with pytest.raises(ValueError, match="too few"):
         growth_rate_and_frequency(ds, -1e-4, 0.05, 0.055)
+
+
+def test_mean_P_sub_is_not_defined_for_the_flow_inlet(tmp_path, capsys):
+    """The flow inlet's P_sub is a closure artefact (it grows without bound as g_closure -> 0): NaN
+    with a stated reason; the cavity and pressure inlets keep the real time mean."""
+    import json
+
+    from phonation_sweep.cli import main
+
+    t = time_axis()
+    ds = synthetic_run(t, G0 + A0 * np.sin(2 * np.pi * 150 * t))
+    for inlet in ("cavity", "pressure"):
+        ds.attrs["param_inlet"] = inlet
+        assert vibration_measures(ds)["mean_P_sub"] == pytest.approx(300.0)
+    ds.attrs["param_inlet"] = "flow"
+    m = vibration_measures(ds)
+    assert math.isnan(m["mean_P_sub"]) and m["settled"] and math.isfinite(m["mean_flow"])
+    path = tmp_path / "run.nc"
+    ds.to_netcdf(path)
+    assert main(["measures", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "mean_P_sub" in out and "not defined for inlet = flow" in out
+    assert main(["measures", str(path), "--json"]) == 0
+    js = json.loads(capsys.readouterr().out)
+    assert js["mean_P_sub"] is None or math.isnan(js["mean_P_sub"])
+    assert "inlet = flow" in js["undefined"]["mean_P_sub"]
+
+
+def test_cli_measures_table_is_aligned(tmp_path, capsys):
+    from phonation_sweep.cli import main
+
+    t = time_axis()
+    path = tmp_path / "run.nc"
+    synthetic_run(t, G0 + A0 * np.sin(2 * np.pi * 150 * t)).to_netcdf(path)
+    assert main(["measures", str(path)]) == 0
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.strip() and not r.startswith("note")]
+    starts = {len(r) - len(r.lstrip()) + len(r.split()[0]) for r in rows}   # end of the name column
+    assert len(starts) == 1, rows

@@ -86,7 +86,8 @@ MEASURE_LONG_NAMES: dict[str, str] = {
     "jitter": "local jitter: mean |P_i - P_i-1| / mean P",
     "shimmer": "local shimmer: mean |A_i - A_i-1| / mean A",
     "mean_flow": "time-mean glottal volume flow over the settled cycles (the inlet flow Q_in if recorded)",
-    "mean_P_sub": "time-mean subglottal pressure over the settled cycles",
+    "mean_P_sub": "time-mean subglottal pressure over the settled cycles (NaN for inlet = flow: not "
+                  "defined, see MEASURE_UNDEFINED)",
     "transient_length": "time from the start of the run to the start of the settled part",
     "n_cycles": "number of settled cycles averaged over",
     "period_multiplicity": "cycles per repeating pattern (1 = period one)",
@@ -94,6 +95,23 @@ MEASURE_LONG_NAMES: dict[str, str] = {
     "regular": "settled, period one, and the same number of impacts in every cycle",
     "state": "periodic | subharmonic | rest | unsettled | ramp | blew_up | failed",
 }
+
+#: measures that are not defined for a run of a given inlet (NaN there), with the reason
+MEASURE_UNDEFINED: dict[str, dict[str, str]] = {
+    "flow": {
+        "mean_P_sub": "not defined for inlet = flow: the rigid flow source (the singular limit "
+                      "V_sub -> 0) drives P_sub up without bound as the glottis closes, so its mean "
+                      "is set by g_closure and grows as g_closure is reduced; use inlet = cavity or "
+                      "pressure for a subglottal pressure",
+    },
+}
+
+
+def undefined_measures(ds: xr.Dataset) -> dict[str, str]:
+    """Measures reported as NaN for this run because they are not defined for its inlet, with the
+    reason (name -> reason; empty for the cavity and pressure inlets)."""
+    return dict(MEASURE_UNDEFINED.get(str(ds.attrs.get("param_inlet", "flow")), {}))
+
 
 _NUMERIC = [k for k, u in MEASURE_UNITS.items() if k not in ("settled", "regular", "state")]
 
@@ -415,7 +433,8 @@ def _cycle_measures(ds, t, g, cyc: _Cycles, i0: int, open_threshold: float, band
     flow = ds["Q_in"] if "Q_in" in ds.variables else ds["flow_rate"]
     mean_flow = float(np.asarray(flow.values, dtype=float)[span].mean()) if span.any() else math.nan
     mean_psub = (float(np.asarray(ds["P_sub"].values, dtype=float)[span].mean())
-                 if "P_sub" in ds.variables and span.any() else math.nan)
+                 if "P_sub" in ds.variables and span.any() and "mean_P_sub" not in undefined_measures(ds)
+                 else math.nan)
     return {
         "F0": 1.0 / Pm,
         "period": Pm,

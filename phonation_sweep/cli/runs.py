@@ -25,19 +25,25 @@ def register_measures(sub) -> None:
 
 
 def _cmd_measures(args) -> int:
-    from ..analysis.measures import MEASURE_UNITS, vibration_measures
+    from ..analysis.measures import MEASURE_UNITS, undefined_measures, vibration_measures
 
     ds = _load_run(args.run)
     try:
         m = vibration_measures(ds, n_settle=args.n_settle, rtol=args.rtol)
     except ValueError as exc:
         raise UsageError(f"{args.run}: {exc}") from None
+    undefined = undefined_measures(ds)   # NaN by definition for this run's inlet, with the reason
     if args.json:
-        print_json(m)
+        print_json({**m, "undefined": undefined})
     else:
+        width = max(map(len, m))
         for k, v in m.items():
             val = f"{v:.6g}" if isinstance(v, float) else v
-            print(f"{k:>24s}  {val} {MEASURE_UNITS.get(k, '')}".rstrip())
+            if k in undefined:
+                val = "— (not defined, see note)"
+            print(f"{k:>{width}s}  {val} {'' if k in undefined else MEASURE_UNITS.get(k, '')}".rstrip())
+        for k, why in undefined.items():
+            print(f"note: {k} {why}")
     return 0
 
 
