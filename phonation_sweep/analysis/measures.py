@@ -10,7 +10,7 @@ of the first window of cycles from which every later window is settled; the meas
 the cycles from there to the end.  A run whose oscillation has died away below ``min_amplitude`` is
 reported as settled at ``state = "rest"`` with zero amplitude and NaN for the cycle measures.
 
-A run that does not settle, whose inlet velocity ``U0`` changes by more than ``rtol`` over the
+A run that does not settle, whose reference flow velocity ``U0`` changes by more than ``rtol`` over the
 cycles that look settled (a ramp: ``state = "ramp"``), or whose ``status`` attribute is not
 ``"ok"`` gives
 ``settled = False`` and NaN for every number; :func:`vibration_measures` never raises for a bad

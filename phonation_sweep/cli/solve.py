@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import numpy as np
 
+from ..physics.params import U0_MEANING
 from .common import UsageError, _jsonable, add_model_args, check_out_path, print_json, resolve_params
 
 
@@ -11,7 +12,7 @@ def register_simulate(sub) -> None:
     p = sub.add_parser("simulate", help="nonlinear time integration, written as netCDF")
     add_model_args(p)
     p.add_argument("--U0", type=float, default=None,
-                   help="inlet flow velocity [m/s] (inlets flow and cavity; exactly one of --U0 / --P-lung)")
+                   help=f"{U0_MEANING} [m/s] (inlets flow and cavity; exactly one of --U0 / --P-lung)")
     p.add_argument("--U0-end", type=float, default=None, help="ramp U0 linearly to this value [m/s] (default: constant U0)")
     p.add_argument("--P-lung", type=float, default=None,
                    help="lung pressure [Pa] (inlet pressure: --set inlet=pressure)")

@@ -26,6 +26,9 @@ SHAPE_RECONSTRUCTIONS = ("c1_refit", "shifted_constant", "keep_curvature")
 VISCOUS_MODELS = ("poiseuille", "laplacian", "both", "none")
 #: the point whose (rest) flow velocity U0 is (see ``ChannelGeometry.reference_height``)
 U0_REFERENCES = ("inlet", "body_start")
+#: what U0 is, for help texts and long names (the factor is ``Model.flow_factor``)
+U0_MEANING = ("reference flow velocity U0: the inlet flow per unit depth of the half channel over the "
+              "channel's rest half-height H at U0_reference (body_start: H(0) = H0 - a(0); inlet: H0)")
 #: impact laws (see ``contact.py``)
 CONTACT_LAWS = ("hertz_sphere", "hertz_cylinder")
 #: subglottal boundary conditions (see ``airways.py``)
@@ -247,7 +250,8 @@ class NumericsParams:
 class AirwayParams:
     """Sub- and supraglottal airways (see ``airways.py``).
 
-    inlet : subglottal boundary condition: ``flow`` (the seed's rigid source, Q_in = U0 H0),
+    inlet : subglottal boundary condition: ``flow`` (the seed's rigid source, Q_in = U0 QF with
+        QF = ``Model.flow_factor``, the rest height at ``U0_reference``),
         ``cavity`` (a flow source U0 feeding a subglottal volume V_sub) or ``pressure`` (a lung
         pressure P_lung behind R_sub and L_sub)
     V_sub : subglottal volume of the cavity inlet [m^3]; compliance V_sub / (rho c_air^2)

@@ -15,9 +15,10 @@ where the last term is the air column's inertia, and the fold's equations of mot
 V'' and dQ_in/dt too, so the kernel (``model.derivative``) solves both together with the inlet
 condition:
 
-* ``flow``: Q_in = U0 H0 (the seed's rigid source; not a state).  The singular limit
+* ``flow``: Q_in = U0 QF, QF = ``Model.flow_factor`` the rest half-height at ``U0_reference``
+  (the seed's rigid source; not a state).  The singular limit
   V_sub -> 0 of the cavity.
-* ``cavity``: a flow source of mean inlet velocity U0 (U_source = 2 h H0 U0, the same factor as the
+* ``cavity``: a flow source of reference flow velocity U0 (U_source = 2 h QF U0, the same factor as the
   flow inlet) feeding a subglottal volume V_sub of compliance V_sub / (rho c_air^2):
   dP_sub/dt = rho c_air^2 / V_sub (U_source - U_in); states Q_in and P_sub.
 * ``pressure``: P_sub = P_lung - R_sub U_in - L_sub dU_in/dt; state Q_in.

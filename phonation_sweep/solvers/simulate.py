@@ -279,14 +279,15 @@ def simulate(params: ModelParams | Model, U0: float | None, duration: float, *, 
              initial: str = "rest", perturbation: float = 1e-6, output_every: int = 1,
              progress: bool = False, y0=None, P_lung: float | None = None,
              P_lung_end: float | None = None) -> xr.Dataset:
-    """Integrate the coupled model for ``duration`` seconds at inlet velocity ``U0`` [m/s] (flow
+    """Integrate the coupled model for ``duration`` seconds at reference flow velocity ``U0`` [m/s] (flow
     and cavity inlets) or lung pressure ``P_lung`` [Pa] (pressure inlet; ``U0`` then None).
 
     Parameters
     ----------
     params : ModelParams or an already built Model
-    U0 : flow velocity [m/s] at the point ``U0_reference`` (inlet: where the channel height is H0); for the cavity
-        inlet the source's flow U_source = 2 h QF U0 (QF = ``Model.flow_factor``)
+    U0 : reference flow velocity [m/s]: the inlet flow per unit depth Q = U0 QF, QF = ``Model.flow_factor``
+        the rest half-height at ``U0_reference`` (body_start: H0 - a(0); inlet: H0); for the cavity
+        inlet the source's flow U_source = 2 h QF U0
     duration : simulated time [s]
     U0_end : if given, U0 ramps linearly from ``U0`` to ``U0_end`` over the run [m/s]
     initial : ``rest`` (V = 0, flow switched on at t = 0, as in the seed; airway inlets start with
@@ -479,7 +480,10 @@ def _dataset(model, ts, ys, ph, diag, work, ev_t, ev_k, U0, U0_rate, status, mes
         "release_time": ("impact", rel, {"units": "s", "long_name": "time of each release (contact end)"}),
     }
     if drive_name == "U0":
-        data["U0"] = var(U0 + U0_rate * ts, "m s-1", "inlet flow velocity")
+        data["U0"] = var(U0 + U0_rate * ts, "m s-1",
+                         f"reference flow velocity U0: the inlet flow per unit depth of the half channel "
+                         f"over {model.flow_factor * 1e3:.4g} mm, the channel's rest half-height at "
+                         f"U0_reference = {p.fluid.U0_reference}")
         if p.airways.inlet == "cavity":
             data["U_source"] = var(2 * h * model.flow_factor * (U0 + U0_rate * ts), "m3 s-1",
                                    "volume flow of the source feeding the subglottal cavity")

@@ -1,6 +1,6 @@
 """Phonation threshold from the linearised model: equilibrium, eigenvalues, bisection, criticality.
 
-For each inlet velocity U0 the static equilibrium V_s (the fold pushed by the mean aerodynamic
+For each reference flow velocity U0 (``Model.flow_factor``) the static equilibrium V_s (the fold pushed by the mean aerodynamic
 load, K V_s = Q_aero(V_s, 0)) is found by Newton iteration, continued along U0 from the rest
 position.  The same compiled ``model.derivative`` that the nonlinear solver integrates is then
 differentiated by central differences about (V_s, 0): the 4x4 Jacobian's eigenvalues decide
@@ -293,7 +293,7 @@ def _find_airways(model: Model, U0_range, tol, criticality, scan_step, P_lung_ra
     if status in (2, 4) and dc == lo:
         return ThresholdResult(np.nan, np.nan, "none", np.nan, "none", "failed",
                                f"no open static equilibrium at {name}_min = {lo:g} {unit}", **kw)
-    U0c = float(y[4] / model.flow_factor) if pressure else float(dc)   # mean inlet velocity, Q_in = U0 H0
+    U0c = float(y[4] / model.flow_factor) if pressure else float(dc)   # mean U0, Q_in = U0 flow_factor
     P_sub = float(model.loads(y, dc, phase=1, frozen=True)["P_sub"]) if not pressure else \
         float(dc - 2 * model.params.geometry.h * model.params.airways.R_sub * y[4])
     extra = {"P_lung_crit": float(dc)} if pressure else {}
