@@ -37,3 +37,30 @@ def test_cube_U0_long_names_are_not_inlet_velocity():
     attrs = variable_attrs(study)
     for v in ("U0_crit", "U0_run"):
         assert "reference flow velocity" in attrs[v]["long_name"] and "U0_reference" in attrs[v]["long_name"]
+
+
+# --- a run too short or too wild for a whole cycle ---------------------------------------------
+def test_cycle_starts_without_a_dip_is_empty_not_an_error():
+    import numpy as np
+
+    from phonation_sweep.analysis.measures import cycle_starts
+
+    t = np.linspace(0.0, 0.01, 200)
+    x = np.linspace(-1.0, 1.0, 200)          # one upward crossing, never below -hysteresis
+    assert cycle_starts(t, x, hysteresis=2.0).size == 0
+
+
+def test_animation_of_a_run_without_a_whole_cycle(tmp_path):
+    """A blown-up run (no whole cycle) animates its last 10 ms instead of raising deep inside."""
+    import numpy as np
+
+    from phonation_sweep.figures.plots import _animation_times
+
+    import xarray as xr
+    t = np.linspace(0.0, 0.004, 200)
+    # starts just below the tail's mid-range, rises, then runs away downwards: one upward crossing
+    # that follows no dip (so no cycle start), as in a run that blows up within its first cycle
+    gap = 1e-4 * np.interp(t, [0.0, 0.002, 0.004], [0.49, 1.0, 0.0])
+    ds = xr.Dataset({"gap": ("time", gap)}, coords={"time": t})
+    times = _animation_times(ds, 12)
+    assert len(times) == 12 and times[0] >= t[0] and times[-1] < t[-1]

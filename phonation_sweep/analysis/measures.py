@@ -154,6 +154,8 @@ def cycle_starts(t: np.ndarray, x: np.ndarray, hysteresis: float, level: float |
         if last_below[k] > prev:
             keep.append(k)
             prev = k
+    if not keep:
+        return np.empty(0)
     i = np.asarray(keep)
     frac = y[i] / (y[i] - y[i + 1])
     return t[i] + frac * (t[i + 1] - t[i])

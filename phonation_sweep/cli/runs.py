@@ -102,4 +102,8 @@ def _cmd_figures(args) -> int:
         raise UsageError(f"{args.run}: {exc}") from None
     for path in paths:
         print(path)
+    if str(ds.attrs.get("status", "ok")) != "ok":
+        import sys
+        print(f"note: {args.run} has status {ds.attrs.get('status')} ({ds.attrs.get('message', '')}): "
+              "the figures show the run up to there", file=sys.stderr)
     return 0
