@@ -99,3 +99,19 @@ def _nan_to_none(v):
 def print_json(obj) -> None:
     """Strict JSON: NaN and infinities are written as null."""
     print(json.dumps(_nan_to_none(_jsonable(obj)), indent=2, allow_nan=False))
+
+
+def compile_note(module: str) -> str | None:
+    """``compiling the solver ...`` when numba's on-disk cache holds no compiled kernel of the
+    solver module ``module`` (e.g. ``threshold``) yet, so the first run's silence is explained."""
+    from pathlib import Path
+
+    solvers = Path(__file__).resolve().parents[1] / "solvers"
+    places = [solvers / "__pycache__"]
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        places.append(Path(os.environ["NUMBA_CACHE_DIR"]))
+    for place in places:
+        if place.is_dir() and next(place.rglob(f"{module}.*.nbi"), None) is not None:
+            return None
+    return ("compiling the solver (first run only: numba compiles the kernels once and caches them; "
+            "about a minute or two on 2 cores, with no progress meanwhile)...")

@@ -5,7 +5,8 @@ import argparse
 import numpy as np
 
 from ..physics.params import U0_MEANING
-from .common import UsageError, _jsonable, add_model_args, check_out_path, print_json, resolve_params
+from .common import (UsageError, _jsonable, add_model_args, check_out_path, compile_note, print_json,
+                     resolve_params)
 
 
 def register_simulate(sub) -> None:
@@ -46,6 +47,10 @@ def _cmd_simulate(args) -> int:
     if inlet != "pressure" and args.P_lung is not None:
         raise UsageError(f"--P-lung {args.P_lung:g} is not allowed with inlet = {inlet}: it drives only "
                          "--set inlet=pressure (or give --U0 [m/s])")
+    compiling = compile_note("simulate")
+    if compiling:
+        import sys
+        print(compiling, file=sys.stderr, flush=True)
     ds = simulate(params, args.U0, args.duration, U0_end=args.U0_end, initial=args.initial,
                   perturbation=args.perturbation, output_every=args.output_every, progress=True,
                   P_lung=args.P_lung, P_lung_end=args.P_lung_end)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import contextlib
 import sys
 
-from .common import UsageError, check_out_path
+from .common import UsageError, check_out_path, compile_note
 
 
 def register_sweep(sub) -> None:
@@ -44,6 +44,9 @@ def _cmd_sweep(args) -> int:
         return 0
     if args.force:
         discard_checkpoints(study, out)
+    compiling = compile_note("threshold")
+    if compiling and not args.quiet:
+        print(compiling, file=sys.stderr, flush=True)
     kwargs = dict(keep_parts=args.keep_parts, progress=not args.quiet,
                   history=f"phonation-sweep sweep {args.study} --out {out}")
     if args.serial or args.scheduler:
