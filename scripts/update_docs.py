@@ -217,23 +217,26 @@ def block_readme_calibration():
 
 @lru_cache(None)
 def closure_rows():
-    from convergence_table import measures as conv_measures
+    """(g_closure, the run's status, F0, peak stress, max gap, state) of the closure runs,
+    measured as ``phonation-sweep measures`` does (``convergence_table.run_measures``)."""
+    from convergence_table import run_measures
     rows = []
     for gc in (0.04e-3, 0.03e-3, 0.02e-3, 0.015e-3, 0.01e-3, 0.005e-3, 0.0025e-3):
         _log(f"g_closure = {gc * 1e3:g} mm")
         ds = simulate(params().with_overrides({"g_closure": gc}), 2.8, 0.3)
-        rows.append((gc, ds.attrs["status"], *conv_measures(ds)))
+        state, F0, s, gmax = run_measures(ds)
+        rows.append((gc, ds.attrs["status"], F0, s, gmax, state))
     return rows
 
 
 def block_readme_closure():
-    rows = {r[0]: r for r in closure_rows()}
-    a, b = rows[0.04e-3][2], rows[0.005e-3][2]
+    ok = [r for r in closure_rows() if r[1] == "ok" and math.isfinite(r[2])]   # settled runs
+    (ga, _, a, *_), (gb, _, b, *_) = ok[0], ok[-1]
     gc = params().numerics.g_closure
     return (f"* **Closure.** The seed prescribes the inlet flow rate, so the pressure near closure grows like\n"
             f"  1/g²; the flow stops below `g_closure` ({gc * 1e3:g} mm).  Results at fixed `g_closure` converge in time\n"
             f"  step and grid, but F0 and the impact stress keep changing as `g_closure` → 0 ({a:.0f} → {b:.0f} Hz for\n"
-            "  0.04 → 0.005 mm; `docs/verification.md`).  The linear threshold does not depend on it.  This flow\n"
+            f"  {ga * 1e3:g} → {gb * 1e3:g} mm; `docs/verification.md`).  The linear threshold does not depend on it.  This flow\n"
             "  inlet is the singular limit V_sub → 0 of a subglottal cavity; the airway inlets (`--set inlet=cavity`\n"
             "  with `V_sub`, or `--set inlet=pressure` with `--P-lung`, and a supraglottal `R_supra`, `L_supra`)\n"
             "  make the inlet flow a state: their closure converges in time step at a fixed closing gap `g_min`, and\n"
@@ -303,23 +306,30 @@ def block_convergence_table():
 
 
 def block_closure_table():
-    lines = ["| g_closure [mm] | status | F0 [Hz] | peak impact stress [Pa] | max gap [mm] |", "|---|---|---|---|---|"]
-    for gc, status, F0, s, gmax in closure_rows():
+    lines = ["| g_closure [mm] | state | F0 [Hz] | peak impact stress [Pa] | max gap [mm] |", "|---|---|---|---|---|"]
+    for gc, status, F0, s, gmax, state in closure_rows():
         d = " (default)" if gc == params().numerics.g_closure else ""
-        if status == "ok":
-            lines.append(f"| {gc * 1e3:g}{d} | {status} | {F0:.3f} | {s:.1f} | {gmax * 1e3:.4f} |")
+        if status == "ok" and math.isfinite(F0):
+            lines.append(f"| {gc * 1e3:g}{d} | {state} | {F0:.3f} | {s:.1f} | {gmax * 1e3:.4f} |")
         else:
-            lines.append(f"| {gc * 1e3:g}{d} | {status} | – | – | – |")
-    return "\n".join(lines)
+            lines.append(f"| {gc * 1e3:g}{d} | {state} | – | – | – |")
+    return "\n".join(lines + [
+        "", "The measures are those of `phonation-sweep measures` (`vibration_measures`): state of the run, "
+        "F0 the cycle\nrate and the peak impact stress the per-cycle peak, both averaged over the settled cycles; "
+        "max gap the\nlargest gap over those cycles (`scripts/convergence_table.py`, `run_measures`)."])
 
 
 def block_closure_text():
-    ok = [r for r in closure_rows() if r[1] == "ok"]
+    ok = [r for r in closure_rows() if r[1] == "ok" and math.isfinite(r[2])]
     dF = [ok[i][2] - ok[i + 1][2] for i in range(len(ok) - 1)]
     bad = [r[0] for r in closure_rows() if r[1] != "ok"]
+    unsettled = [r[0] for r in closure_rows() if r[1] == "ok" and not math.isfinite(r[2])]
     ratio = (ok[-1][3] / ok[0][3]) ** (1 / max(len(ok) - 1, 1))
     tail = (f"; at {', '.join(f'{g * 1e3:g}' for g in bad)} mm the pressure spike at reopening throws the fold out "
             "of the\nchannel and the solver reports `blew_up`") if bad else ""
+    if unsettled:
+        tail += (f"; at {', '.join(f'{g * 1e3:g}' for g in unsettled)} mm the run has not settled within "
+                 "its 0.3 s (state `unsettled`, no F0)")
     return (f"F0 changes by {min(dF):.1f} to {max(dF):.1f} Hz from one g_closure to the next and the impact stress by a "
             f"factor of about {ratio:.2f} per step, with\nno sign of a limit{tail}.  This is a property of the "
             "flow-rate boundary condition,\nnot of the discretisation (the dt/grid table above is converged at the "
@@ -470,6 +480,8 @@ def all_blocks() -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="only report whether a file would change (exit 1)")
+    ap.add_argument("--only", default=None, metavar="NAME[,NAME...]",
+                    help="regenerate only these blocks (the others are left as they are)")
     args = ap.parse_args(argv)
     gens = all_blocks()
     from airways_tables import BLOCKS as airway_blocks   # rewritten by scripts/airways_tables.py --write
@@ -488,7 +500,7 @@ def main(argv=None) -> int:
 
     def render(m):
         name = m["name"]
-        if name in airway_blocks:
+        if name in airway_blocks or (args.only and name not in args.only.split(",")):
             return m.group(0)
         if name not in cache:
             _log(f"block {name}")

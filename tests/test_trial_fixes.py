@@ -64,3 +64,67 @@ def test_animation_of_a_run_without_a_whole_cycle(tmp_path):
     ds = xr.Dataset({"gap": ("time", gap)}, coords={"time": t})
     times = _animation_times(ds, 12)
     assert len(times) == 12 and times[0] >= t[0] and times[-1] < t[-1]
+
+
+# --- the first run's silence while numba compiles is explained ---------------------------------
+def test_compile_note_only_before_the_kernels_are_cached():
+    from phonation_sweep.cli.common import compile_note
+    from phonation_sweep.physics.presets import get_preset
+    from phonation_sweep.solvers.simulate import simulate
+
+    simulate(get_preset("sidlof2005"), 2.8, 0.001)      # compiles (or loads) and caches the kernels
+    assert compile_note("simulate") is None
+    note = compile_note("a_module_never_compiled")
+    assert note.startswith("compiling the solver (first run only")
+
+
+# --- the docs' example commands do not overwrite each other's files ---------------------------
+def test_doc_examples_write_distinct_files_per_command():
+    """One output file per kind of command in README.md and docs/*.md (a simulate example and a
+    bifurcation example both writing results/p.nc overwrote each other)."""
+    import re
+    from collections import defaultdict
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    writers = defaultdict(set)
+    for f in [root / "README.md", *sorted((root / "docs").glob("*.md"))]:
+        for line in f.read_text().splitlines():
+            m = re.search(r"phonation-sweep (\w+)\s.*?--out (results/\S+)", line)
+            if m:
+                writers[m.group(2).rstrip("`")].add(m.group(1))
+    assert writers and not {out: cmds for out, cmds in writers.items() if len(cmds) > 1}
+
+
+# --- bifurcation figures name the inlet and its closure gap ------------------------------------
+def _branch(attrs):
+    import numpy as np
+    import xarray as xr
+
+    u = np.linspace(1.0, 2.0, 5)
+    ds = xr.Dataset({"U0": ("orbit", u, {"units": "m s-1"}), "stable": ("orbit", np.array([1, 1, 0, 0, 0])),
+                     "amplitude": ("orbit", 1e-4 * u), "F0": ("orbit", 100 + u),
+                     "special_U0": ("special", [1.0, 2.0]), "special_kind": ("special", ["hopf", "closure"]),
+                     "special_F0": ("special", [101.0, 102.0]), "special_amplitude": ("special", [1e-4, 2e-4])})
+    ds.attrs.update(param="U0", preset="sidlof2005", **attrs)
+    return ds
+
+
+@pytest.mark.parametrize("attrs, title, closure", [
+    ({"param_inlet": "cavity", "param_V_sub": 5e-5, "param_g_min": 2e-6},
+     ["inlet = cavity", "V_sub = 50 cm³", "g_min = 0.002 mm"], "closure gap g_min"),
+    ({"param_inlet": "pressure", "param_L_supra": 680.0, "param_R_supra": 0.0, "param_g_min": 2e-6},
+     ["inlet = pressure", "L_supra = 680 kg/m⁴"], "closure gap g_min"),
+    ({"param_inlet": "flow", "param_g_closure": 2e-5}, ["inlet = flow", "g_closure = 0.02 mm"], "g_closure"),
+])
+def test_bifurcation_figure_names_inlet_and_closure_gap(attrs, title, closure):
+    from phonation_sweep.figures.bifurcation_plots import bifurcation_figure
+
+    fig = bifurcation_figure(_branch(attrs))
+    ax = fig.axes[0]
+    for part in title:
+        assert part in ax.get_title()
+    assert "R_supra" not in ax.get_title()        # a zero load is not named
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert any(closure in lab and "min gap" in lab for lab in labels), labels
+    assert "g_min = g_closure" not in labels

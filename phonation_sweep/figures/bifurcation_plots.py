@@ -15,7 +15,34 @@ from .plots import save_figure
 
 MARKERS = {"hopf": ("o", "tab:green", "Hopf point"), "fold": ("s", "tab:red", "fold of cycles"),
            "period_doubling": ("D", "tab:purple", "period doubling"), "torus": ("x", "tab:gray", "torus"),
-           "closure": ("v", "tab:orange", "g_min = g_closure"), "grazing": ("^", "tab:blue", "grazing")}
+           "closure": ("v", "tab:orange", "orbit's min gap = g_closure"), "grazing": ("^", "tab:blue", "grazing")}
+
+#: the inlet's own parameters shown in the title: (name, SI unit, shown unit, factor)
+INLET_PARAMS = {"flow": (("g_closure", "mm", 1e3),),
+                "cavity": (("V_sub", "cm³", 1e6), ("g_min", "mm", 1e3)),
+                "pressure": (("R_sub", "Pa s/m³", 1.0), ("L_sub", "kg/m⁴", 1.0), ("R_supra", "Pa s/m³", 1.0),
+                             ("L_supra", "kg/m⁴", 1.0), ("g_min", "mm", 1e3))}
+
+
+def inlet_description(attrs) -> str:
+    """``inlet = cavity, V_sub = 50 cm³, g_min = 0.002 mm`` from a branch file's ``param_*``
+    attributes (the pressure inlet's resistances and inertances only where they are not 0)."""
+    inlet = str(attrs.get("param_inlet", "flow"))
+    parts = [f"inlet = {inlet}"]
+    for name, unit, factor in INLET_PARAMS.get(inlet, ()):
+        v = attrs.get(f"param_{name}")
+        if v is None or (inlet == "pressure" and name != "g_min" and float(v) == 0.0):
+            continue
+        parts.append(f"{name} = {float(v) * factor:.4g} {unit}")
+    return ", ".join(parts)
+
+
+def closure_label(attrs) -> str:
+    """Legend of the closure marker: where the orbit's minimum gap reaches the closure gap, which
+    is ``g_closure`` for the flow inlet and the parameter ``g_min`` for the airway inlets."""
+    if str(attrs.get("param_inlet", "flow")) == "flow":
+        return MARKERS["closure"][2]
+    return "orbit's min gap = closure gap g_min"
 
 
 def _segments(stable):
@@ -48,6 +75,7 @@ def bifurcation_figure(ds: xr.Dataset) -> Figure:
     sp_p = ds[f"special_{name}"].values
     for k, u, f, a in zip(ds.special_kind.values, sp_p, ds.special_F0.values, ds.special_amplitude.values):
         mk, c, lab = MARKERS.get(str(k), ("*", "k", str(k)))
+        lab = closure_label(ds.attrs) if str(k) == "closure" else lab
         lab = lab if k not in seen else None
         seen.add(k)
         ax1.plot([u], [a * 1e3], mk, color=c, ms=7, label=lab, mfc="none" if mk != "x" else c)
@@ -56,7 +84,7 @@ def bifurcation_figure(ds: xr.Dataset) -> Figure:
     uniq = dict(zip(l, h))
     ax1.legend(uniq.values(), uniq.keys(), fontsize=8, loc="best")
     ax2.set_xlabel(f"{name} [{unit.replace('m s-1', 'm/s')}]")
-    ax1.set_title(f"periodic orbits ({ds.attrs.get('preset', '')})")
+    ax1.set_title(f"periodic orbits ({ds.attrs.get('preset', '')}; {inlet_description(ds.attrs)})", fontsize=10)
     return fig
 
 
