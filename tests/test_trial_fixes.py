@@ -128,3 +128,48 @@ def test_bifurcation_figure_names_inlet_and_closure_gap(attrs, title, closure):
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert any(closure in lab and "min gap" in lab for lab in labels), labels
     assert "g_min = g_closure" not in labels
+
+
+# --- small frictions -------------------------------------------------------------------------
+def _subparsers(parser):
+    import argparse
+
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for name, sub in action.choices.items():
+                yield name, sub
+                yield from _subparsers(sub)
+
+
+def test_help_states_each_default_once():
+    import re
+
+    from phonation_sweep.cli.main import build_parser
+
+    twice = []
+    for name, sub in _subparsers(build_parser()):
+        fmt = sub._get_formatter()
+        for action in sub._actions:
+            if action.help:
+                text = fmt._get_help_string(action) % {"default": action.default}
+                if len(re.findall(r"\bdefault:? [0-9]", text)) > 1:
+                    twice.append(f"{name} {action.option_strings}: {text}")
+    assert not twice, twice
+
+
+def test_threshold_table_has_no_bare_nan(capsys):
+    assert main(["threshold", "--criticality", "none"]) == 0
+    out = capsys.readouterr().out
+    assert " nan" not in out and "P_lung_range" not in out     # flow inlet: no lung-pressure range
+    assert any(line.split() == ["lyapunov", "—"] for line in out.splitlines())
+
+
+def test_ramp_without_onset_says_why():
+    from phonation_sweep.physics.model import Model
+    from phonation_sweep.physics.presets import get_preset
+    from phonation_sweep.solvers.hysteresis import ramp_hysteresis
+
+    model = Model.from_params(get_preset("sidlof2005"))
+    hy = ramp_hysteresis(model, 2.25, ramp_time=0.05)       # far too short a ramp for an onset
+    assert hy["criticality"] == "unknown" and hy["U0_onset"] != hy["U0_onset"]   # NaN
+    assert "no onset on the up ramp" in hy["reason"] and "x gap" in hy["reason"]

@@ -73,9 +73,9 @@ def register_threshold(sub) -> None:
     p.add_argument("--U0-min", type=float, default=0.01, help="lower end of the search [m/s]")
     p.add_argument("--U0-max", type=float, default=10.0, help="upper end of the search [m/s]")
     p.add_argument("--P-lung-min", type=float, default=10.0,
-                   help="lower end of the lung-pressure search [Pa] (inlet pressure; default 10)")
+                   help="lower end of the lung-pressure search [Pa] (inlet pressure)")
     p.add_argument("--P-lung-max", type=float, default=3000.0,
-                   help="upper end of the lung-pressure search [Pa] (inlet pressure; default 3000)")
+                   help="upper end of the lung-pressure search [Pa] (inlet pressure)")
     p.add_argument("--tol", type=float, default=1e-4,
                    help="bisection tolerance on U0 [m/s] (on P_lung: 100 x tol Pa)")
     p.add_argument("--criticality", default="lyapunov", choices=("lyapunov", "ramp", "none"),
@@ -104,6 +104,11 @@ def _cmd_threshold(args) -> int:
                 for kk in ("amplitude_ratio_w2_w1", "phase_lag_w2_behind_w1_deg", "U0_offset_below"):
                     if kk in v:
                         print(f"{kk:>28s}  {v[kk]:.4g}")
+                continue
+            if isinstance(v, (list, tuple)) and v and all(isinstance(x, float) and np.isnan(x) for x in v):
+                continue      # a range that does not apply (P_lung_range of the flow inlet)
+            if isinstance(v, float) and np.isnan(v):
+                print(f"{k:>28s}  —")     # not applicable or not found (the message says why)
                 continue
             text = f"{v:.6g}" if isinstance(v, float) else str(_jsonable(v))
             print(f"{k:>28s}  {text}  {units.get(k, '')}".rstrip())
@@ -136,9 +141,9 @@ def register_bifurcation(sub) -> None:
     p.add_argument("--U0-min", type=float, default=0.3, help="lower end of the continuation [m/s]")
     p.add_argument("--U0-max", type=float, default=3.0, help="upper end of the continuation [m/s]")
     p.add_argument("--P-lung-min", type=float, default=None,
-                   help="lower end of the continuation in P_lung [Pa] (inlet = pressure; default 10)")
+                   help="lower end of the continuation in P_lung [Pa] (inlet = pressure)")
     p.add_argument("--P-lung-max", type=float, default=None,
-                   help="upper end of the continuation in P_lung [Pa] (inlet = pressure; default 3000)")
+                   help="upper end of the continuation in P_lung [Pa] (inlet = pressure)")
     p.add_argument("--max-orbits", type=int, default=80, help="largest number of orbits per piece")
     p.add_argument("--out", required=True, help="netCDF file for the branch")
     p.add_argument("--json", action="store_true", help="print the special points as JSON")

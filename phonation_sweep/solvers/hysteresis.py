@@ -81,4 +81,11 @@ def ramp_hysteresis(model, U0_crit: float, lo: float = 0.9, hi: float = 1.15, ra
         # a censored offset lies below the ramp's end: the hysteresis is at least onset - bound
         hysteresis = out["U0_onset"] - (out["U0_offset"] if np.isfinite(out["U0_offset"]) else out["U0_offset_below"])
         out["criticality"] = "subcritical" if hysteresis > 0.01 * U0_crit or out["impacts_at_onset"] else "supercritical"
+    elif not np.isfinite(out["U0_onset"]):   # why the criticality stays unknown
+        out["reason"] = (f"no onset on the up ramp {lo * U0_crit:.4g} -> {hi * U0_crit:.4g} m/s in {ramp_time:g} s: "
+                         f"the gap's peak-to-peak stayed below {level:g} x gap (a slow ramp delays the onset "
+                         "past U0_crit, here beyond the ramp's end), so the criticality is unknown")
+    else:
+        out["reason"] = (f"no offset on the down ramp {hi * U0_crit:.4g} -> {lo * U0_crit:.4g} m/s: the gap's "
+                         f"peak-to-peak never exceeded {level:g} x gap there, so the criticality is unknown")
     return out

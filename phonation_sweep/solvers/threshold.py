@@ -256,6 +256,8 @@ def find_threshold(params: ModelParams | Model, U0_range=(0.01, 10.0), tol: floa
         if hy.get("offset_censored"):     # a bound, never a value
             message = (f"U0_offset censored: below {hy['U0_offset_below']:.6g} m/s (still vibrating at "
                        "the end of the down ramp)")
+        if hy.get("reason"):              # no onset (or offset) found: say why
+            message = "; ".join(filter(None, (hy["reason"], message)))
     try:
         mode = critical_mode(model, U0c, (V1, V2))
     except ParameterError as exc:      # the threshold stands; only the mode description is missing
