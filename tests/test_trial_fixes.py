@@ -173,3 +173,29 @@ def test_ramp_without_onset_says_why():
     hy = ramp_hysteresis(model, 2.25, ramp_time=0.05)       # far too short a ramp for an onset
     assert hy["criticality"] == "unknown" and hy["U0_onset"] != hy["U0_onset"]   # NaN
     assert "no onset on the up ramp" in hy["reason"] and "x gap" in hy["reason"]
+
+
+def test_sel_error_lists_only_the_study_axes():
+    import numpy as np
+    import xarray as xr
+
+    from phonation_sweep.figures.maps import MapError, parse_sel
+
+    ds = xr.Dataset({"U0_crit": (("eta", "gap"), np.zeros((2, 2))), "message": ("message_row", ["a"]),
+                     "message_id": ("message_entry", [0])},
+                    coords={"eta": [1.5, 2.0], "gap": [1e-4, 2e-4]})
+    for bad in ("f1", "message_row"):
+        with pytest.raises(MapError) as exc:
+            parse_sel([f"{bad}=1"], ds)
+        assert "dimensions are eta, gap" in str(exc.value) and "message" not in str(exc.value).split(":")[-1]
+
+
+def test_sweep_summary_words_for_none(tmp_path):
+    import numpy as np
+    import xarray as xr
+
+    from phonation_sweep.sweeps.sweep_summary import sweep_summary
+
+    path = tmp_path / "c.nc"
+    xr.Dataset({"status": ("eta", np.array(["ok", "none", "none"]))}, coords={"eta": [1.0, 2.0, 3.0]}).to_netcdf(path)
+    assert sweep_summary(path) == "3 points (2 no instability in range, 1 ok)"

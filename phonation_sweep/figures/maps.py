@@ -34,8 +34,9 @@ def parse_sel(items: list[str] | None, ds: xr.Dataset) -> dict[str, float]:
         if "=" not in item:
             raise MapError(f"--sel {item!r} is malformed: expected NAME=VALUE")
         name, text = (s.strip() for s in item.split("=", 1))
-        if name not in ds.dims:
-            raise MapError(f"--sel {name}: not a dimension of the cube: dimensions are {', '.join(ds.dims)}")
+        dims = [d for d in ds.dims if d in ds.coords]     # the study's axes (not message_row, ...)
+        if name not in dims:
+            raise MapError(f"--sel {name}: not a dimension of the cube: dimensions are {', '.join(dims)}")
         m = re.fullmatch(r"([-+0-9.eE]+)\s*(.*)", text)
         if not m:
             raise MapError(f"--sel {item!r}: value {text!r} is not a number")

@@ -14,10 +14,16 @@ import xarray as xr
 from .study import Study
 
 
-def _counts(values) -> str:
+#: words of the summary for the status codes of points and runs that are not self-explanatory
+POINT_WORDS = {"none": "no instability in range"}
+RUN_WORDS = {"none": "not run: no threshold"}
+
+
+def _counts(values, words=None) -> str:
     vals, counts = np.unique(np.asarray(values).ravel(), return_counts=True)
     order = np.argsort(-counts, kind="stable")
-    return ", ".join(f"{counts[i]} {vals[i] or 'no state'}" for i in order)
+    words = words or {}
+    return ", ".join(f"{counts[i]} {words.get(str(vals[i]), vals[i]) or 'no state'}" for i in order)
 
 
 def run_states(ds: xr.Dataset) -> np.ndarray:
@@ -40,11 +46,11 @@ def sweep_summary(cube: str | os.PathLike) -> str:
         ds = decode_cube(raw)
         parts = []
         if "status" in ds:
-            parts.append(f"{ds['status'].size} points ({_counts(ds['status'].values)})")
+            parts.append(f"{ds['status'].size} points ({_counts(ds['status'].values, POINT_WORDS)})")
         if "run_status" in ds:
             states = run_states(ds)
             asked = states[states != "skipped"]
-            parts.append(f"{asked.size} runs ({_counts(asked)})" if asked.size else "0 runs")
+            parts.append(f"{asked.size} runs ({_counts(asked, RUN_WORDS)})" if asked.size else "0 runs")
             if asked.size < states.size:
                 parts.append(f"{states.size - asked.size} runs outside [nonlinear] where")
     return "; ".join(parts)
