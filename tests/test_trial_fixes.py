@@ -199,3 +199,15 @@ def test_sweep_summary_words_for_none(tmp_path):
     path = tmp_path / "c.nc"
     xr.Dataset({"status": ("eta", np.array(["ok", "none", "none"]))}, coords={"eta": [1.0, 2.0, 3.0]}).to_netcdf(path)
     assert sweep_summary(path) == "3 points (2 no instability in range, 1 ok)"
+
+
+def test_license_is_an_spdx_string_with_a_setuptools_that_reads_it():
+    """A TOML-table license is deprecated in setuptools (SPDX string form since setuptools 77)."""
+    import re
+    import tomllib
+    from pathlib import Path
+
+    meta = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())
+    assert isinstance(meta["project"]["license"], str)
+    req = next(r for r in meta["build-system"]["requires"] if r.startswith("setuptools"))
+    assert int(re.search(r">=\s*(\d+)", req).group(1)) >= 77
