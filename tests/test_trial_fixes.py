@@ -204,9 +204,9 @@ def test_sweep_summary_words_for_none(tmp_path):
 def test_license_is_an_spdx_string_with_a_setuptools_that_reads_it():
     """A TOML-table license is deprecated in setuptools (SPDX string form since setuptools 77)."""
     import re
-    import tomllib
     from pathlib import Path
 
+    tomllib = pytest.importorskip("tomllib")       # Python >= 3.11
     meta = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text())
     assert isinstance(meta["project"]["license"], str)
     req = next(r for r in meta["build-system"]["requires"] if r.startswith("setuptools"))

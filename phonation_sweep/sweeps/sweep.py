@@ -108,7 +108,7 @@ def _run(study: Study, model, value: float, U0_crit: float) -> dict[str, Any]:
         from ..analysis.measures import vibration_measures
         from ..solvers.simulate import simulate
 
-        if pressure:    # U0_run: the run's mean inlet velocity (the threshold's U0_crit convention)
+        if pressure:    # U0_run: the run's mean reference flow velocity (the threshold's U0_crit convention)
             ds = simulate(model, None, nl.duration, P_lung=U0, **nl.kwargs())
         else:
             ds = simulate(model, U0, nl.duration, **nl.kwargs())
