@@ -11,7 +11,7 @@ the cycles from there to the end.  A run whose oscillation has died away below `
 reported as settled at ``state = "rest"`` with zero amplitude, the time means (``mean_flow``,
 ``mean_P_sub``) over the rest, and NaN for the measures of a cycle, which do not exist there.
 
-A run that does not settle, whose inlet velocity ``U0`` changes by more than ``rtol`` over the
+A run that does not settle, whose reference flow velocity ``U0`` changes by more than ``rtol`` over the
 cycles that look settled (a ramp: ``state = "ramp"``), or whose ``status`` attribute is not
 ``"ok"`` gives
 ``settled = False`` and NaN for every number; :func:`vibration_measures` never raises for a bad
@@ -89,7 +89,8 @@ MEASURE_LONG_NAMES: dict[str, str] = {
     "jitter": "local jitter: mean |P_i - P_i-1| / mean P",
     "shimmer": "local shimmer: mean |A_i - A_i-1| / mean A",
     "mean_flow": "time-mean glottal volume flow over the settled cycles (the inlet flow Q_in if recorded)",
-    "mean_P_sub": "time-mean subglottal pressure over the settled cycles",
+    "mean_P_sub": "time-mean subglottal pressure over the settled cycles (NaN for an inlet = flow run that "
+                  "closes: not defined, see MEASURE_UNDEFINED)",
     "transient_length": "time from the start of the run to the start of the settled part",
     "n_cycles": "number of settled cycles averaged over",
     "period_multiplicity": "cycles per repeating pattern (1 = period one)",
@@ -98,6 +99,29 @@ MEASURE_LONG_NAMES: dict[str, str] = {
     "state": "periodic | subharmonic | rest | unsettled | ramp | blew_up | failed",
     "nan_reason": "the measures that are NaN and why they do not exist for this run (\"\" if none)",
 }
+
+#: measures that are not defined for a run of a given inlet (NaN there), with the reason
+MEASURE_UNDEFINED: dict[str, dict[str, str]] = {
+    "flow": {
+        "mean_P_sub": "not defined for inlet = flow: the rigid flow source (the singular limit "
+                      "V_sub -> 0) drives P_sub up without bound as the glottis closes, so its mean "
+                      "is set by g_closure and grows as g_closure is reduced; use inlet = cavity or "
+                      "pressure for a subglottal pressure",
+    },
+}
+
+
+def undefined_measures(ds: xr.Dataset) -> dict[str, str]:
+    """Measures reported as NaN for this run because they are not defined for its inlet, with the
+    reason (name -> reason; empty for the cavity and pressure inlets, and for a flow-inlet run
+    whose glottis never closes: its P_sub is then bounded and its mean well defined)."""
+    undefined = dict(MEASURE_UNDEFINED.get(str(ds.attrs.get("param_inlet", "flow")), {}))
+    if undefined and "gap" in ds.variables:
+        g_closure = float(ds.attrs.get("param_g_closure", 0.0))
+        if float(np.nanmin(np.asarray(ds["gap"].values, dtype=float))) > g_closure:
+            return {}
+    return undefined
+
 
 _NUMERIC = [k for k, u in MEASURE_UNITS.items() if k not in ("settled", "regular", "state", "nan_reason")]
 
@@ -164,6 +188,8 @@ def cycle_starts(t: np.ndarray, x: np.ndarray, hysteresis: float, level: float |
         if last_below[k] > prev:
             keep.append(k)
             prev = k
+    if not keep:
+        return np.empty(0)
     i = np.asarray(keep)
     frac = y[i] / (y[i] - y[i + 1])
     return t[i] + frac * (t[i + 1] - t[i])
@@ -339,7 +365,8 @@ def _time_means(ds, span: np.ndarray) -> dict:
     flow = ds["Q_in"] if "Q_in" in ds.variables else ds["flow_rate"]
     mean_flow = float(np.asarray(flow.values, dtype=float)[span].mean()) if span.any() else math.nan
     mean_psub = (float(np.asarray(ds["P_sub"].values, dtype=float)[span].mean())
-                 if "P_sub" in ds.variables and span.any() else math.nan)
+                 if "P_sub" in ds.variables and span.any() and "mean_P_sub" not in undefined_measures(ds)
+                 else math.nan)
     return {"mean_flow": mean_flow, "mean_P_sub": mean_psub}
 
 
@@ -456,7 +483,7 @@ def _cycle_measures(ds, t, g, cyc: _Cycles, i0: int, open_threshold: float, band
     Pm = float(P.mean())
     span = (t >= edges[0]) & (t < edges[-1])
     why = {"jitter": "one settled cycle only", "shimmer": "one settled cycle only",
-           "mean_P_sub": "the run has no P_sub variable",
+           "mean_P_sub": undefined_measures(ds).get("mean_P_sub", "the run has no P_sub variable"),
            "MFDR": no_mfdr,
            "speed_quotient": "no closing time in the cycles"}
     return {

@@ -1,6 +1,6 @@
 """Phonation threshold from the linearised model: equilibrium, eigenvalues, bisection, criticality.
 
-For each inlet velocity U0 the static equilibrium V_s (the fold pushed by the mean aerodynamic
+For each reference flow velocity U0 (``Model.flow_factor``) the static equilibrium V_s (the fold pushed by the mean aerodynamic
 load, K V_s = Q_aero(V_s, 0)) is found by Newton iteration, continued along U0 from the rest
 position.  The same compiled ``model.derivative`` that the nonlinear solver integrates is then
 differentiated by central differences about (V_s, 0): the 4x4 Jacobian's eigenvalues decide
@@ -256,6 +256,8 @@ def find_threshold(params: ModelParams | Model, U0_range=(0.01, 10.0), tol: floa
         if hy.get("offset_censored"):     # a bound, never a value
             message = (f"U0_offset censored: below {hy['U0_offset_below']:.6g} m/s (still vibrating at "
                        "the end of the down ramp)")
+        if hy.get("reason"):              # no onset (or offset) found: say why
+            message = "; ".join(filter(None, (hy["reason"], message)))
     try:
         mode = critical_mode(model, U0c, (V1, V2))
     except ParameterError as exc:      # the threshold stands; only the mode description is missing
@@ -293,7 +295,7 @@ def _find_airways(model: Model, U0_range, tol, criticality, scan_step, P_lung_ra
     if status in (2, 4) and dc == lo:
         return ThresholdResult(np.nan, np.nan, "none", np.nan, "none", "failed",
                                f"no open static equilibrium at {name}_min = {lo:g} {unit}", **kw)
-    U0c = float(y[4] / model.flow_factor) if pressure else float(dc)   # mean inlet velocity, Q_in = U0 H0
+    U0c = float(y[4] / model.flow_factor) if pressure else float(dc)   # mean U0, Q_in = U0 flow_factor
     P_sub = float(model.loads(y, dc, phase=1, frozen=True)["P_sub"]) if not pressure else \
         float(dc - 2 * model.params.geometry.h * model.params.airways.R_sub * y[4])
     extra = {"P_lung_crit": float(dc)} if pressure else {}
