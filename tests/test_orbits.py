@@ -279,8 +279,8 @@ def test_cli_bifurcation_pressure_inlet_in_P_lung(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_bifurcation_study_point_cavity_inlet(cavity):
-    """The [bifurcation] study values with the cavity inlet: the smooth fold as U0_offset, the
-    hysteresis width, and the stable orbit at a chosen U0 between two orbits of the branch beyond
+    """The [bifurcation] study values with the cavity inlet: the smooth fold as U0_offset (the
+    study's fast branch within 1e-5 of the careful branch's fold), the hysteresis width, and the stable orbit at a chosen U0 between two orbits of the branch beyond
     the fold (its amplitude lies between theirs)."""
     from phonation_sweep.sweeps.bifurcation_study import bifurcation_point, parse_bifurcation
 
@@ -291,7 +291,9 @@ def test_bifurcation_study_point_cavity_inlet(cavity):
     out = bifurcation_point(m, parse_bifurcation({"at_U0": {"value": at, "unit": "m/s"}, "max_orbits": 20}),
                             threshold=th)
     assert out["bifurcation_status"] == "ok"
-    assert abs(out["U0_offset_fold"] / fold["value"] - 1) < 1e-6
-    assert abs(out["hysteresis_width"] - (th.U0_crit - fold["value"])) < 1e-9
+    # the study's fast branch (quasi-Newton, stopped after the fold) against the careful one (Newton)
+    assert abs(out["U0_offset_fold"] / fold["value"] - 1) < 1e-5
+    assert abs(out["hysteresis_width"] - (th.U0_crit - fold["value"])) < 1e-5 * th.U0_crit
+    assert out["hysteresis_width"] == pytest.approx(th.U0_crit - out["U0_offset_fold"], rel=1e-12)
     assert out["stable_at"] == 1.0
     assert lo.measures["amplitude"] < out["amplitude_at"] < hi.measures["amplitude"]

@@ -91,9 +91,18 @@ def _tangent(J_si, sc, S, prev=None):
     return t
 
 
-def correct(prob: OrbitProblem, u_pred, tau, S, tol=1e-8, max_iter=6):
+def correct(prob: OrbitProblem, u_pred, tau, S, tol=1e-8, max_iter=6, J0=None):
     """Newton on the shooting equations plus tau . (u - u_pred) = 0; (Orbit, iterations) or
-    (None, reason)."""
+    (None, reason).
+
+    ``J0``: a shooting Jacobian (n x n+1, SI: ``Orbit.jacobian`` of the last orbit) to start a
+    quasi-Newton corrector from (``broyden_correct``; one integration of a period per iteration
+    instead of n + 3); it falls back to Newton if it does not converge.
+    """
+    if J0 is not None:
+        orb, it = broyden_correct(prob, u_pred, tau, S, J0, tol)
+        if orb is not None:
+            return orb, it
     n = prob.n
     sc = prob.scales()
     u = u_pred.copy()
@@ -123,6 +132,55 @@ def correct(prob: OrbitProblem, u_pred, tau, S, tol=1e-8, max_iter=6):
     return None, f"no convergence in {max_iter} iterations"
 
 
+#: iterations of the quasi-Newton corrector before it falls back to Newton
+BROYDEN_ITER = 10
+
+
+def broyden_correct(prob: OrbitProblem, u_pred, tau, S, J0, tol=1e-8):
+    """Quasi-Newton corrector: the scaled Jacobian ``J0`` (of the last orbit) updated by Broyden's
+    rank-one formula from the residuals alone, one integration of a period per iteration; the full
+    finite-difference Jacobian is computed once, at the converged orbit (its multipliers and
+    tangent).  The equations and tolerance are Newton's, so the orbit is the same to ``tol``.
+    (Orbit, iterations) or (None, reason)."""
+    n = prob.n
+    sc = prob.scales()
+    A = np.vstack([(np.asarray(J0, float) / sc[:, None]) * S[None, :], tau])
+    u = u_pred.copy()
+    F_old = None
+    r_prev = np.inf
+    for it in range(BROYDEN_ITER + 1):
+        y, T, p = _unpack(u, S, n)
+        if not (T > 0 and np.isfinite(p)):
+            return None, "non-physical period or parameter"
+        yT, st, _ = prob.flow(y, T, p)
+        if st != 0:
+            return None, "trial orbit blew up"
+        r = yT - y
+        F = np.r_[r / sc, np.dot(tau, u - u_pred)]
+        rn = np.max(np.abs(F[:-1]))
+        if it >= 2 and rn > 3 * r_prev:
+            return None, "diverging corrector"
+        r_prev = rn
+        if rn < tol and abs(F[-1]) < 1e-6:
+            r, M, f, dp, st = jacobian(prob, y, T, p)
+            if st != 0:
+                return None, "trial orbit blew up"
+            return make_orbit(prob, y, T, p, it, r, M, f, dp), it
+        if F_old is not None:       # Broyden's update of the shooting rows (the last row is exact)
+            dF = F - F_old
+            A[:-1] += np.outer(dF[:-1] - A[:-1] @ du, du) / np.dot(du, du)
+        try:
+            du = np.linalg.solve(A, -F)
+        except np.linalg.LinAlgError:
+            return None, "singular corrector"
+        big = np.max(np.abs(du))
+        if big >= 0.5:
+            du = du * 0.5 / big
+        u = u + du
+        F_old = F
+    return None, f"no convergence in {BROYDEN_ITER} quasi-Newton iterations"
+
+
 def start_from_hopf(prob: OrbitProblem, U0_crit: float, V_eq, eps: float = 0.05,
                     y_eq=None) -> tuple[Orbit, np.ndarray, np.ndarray]:
     """The first orbit near a Hopf point at the drive U0_crit (parameter ``U0``, or ``P_lung`` for
@@ -149,11 +207,16 @@ def start_from_hopf(prob: OrbitProblem, U0_crit: float, V_eq, eps: float = 0.05,
 def continue_branch(prob: OrbitProblem, start: Orbit, tangent=None, S=None, p_min: float = 0.0,
                     p_max: float = np.inf, max_points: int = 60, ds: float = 0.05, ds_min: float = 1e-4,
                     ds_max: float = 0.4, direction: int = 1, progress: bool = False,
-                    time_limit: float = np.inf) -> Branch:
+                    time_limit: float = np.inf, quasi_newton: bool = False,
+                    stop_after_fold_at: float | None = None) -> Branch:
     """Continue the branch through ``start`` while the parameter stays in [p_min, p_max].
 
     ``tangent``: the start's tangent in scaled unknowns (computed from its Jacobian if None,
-    ``direction`` +1 towards growing parameter, -1 towards falling).
+    ``direction`` +1 towards growing parameter, -1 towards falling).  ``quasi_newton``: correct
+    each orbit by ``broyden_correct`` from the last orbit's Jacobian (about half the integrations
+    of Newton per orbit; Newton is the fallback).  ``stop_after_fold_at``: stop once the branch
+    has passed a smooth fold and its parameter has come back up to this value (or the fold lies
+    at or above it): what a study needs of the branch (the fold and the orbit at one value).
     """
     if not p_min < p_max:
         raise OrbitError(f"the parameter range [{p_min:g}, {p_max:g}] is empty: need min < max")
@@ -174,6 +237,8 @@ def continue_branch(prob: OrbitProblem, start: Orbit, tangent=None, S=None, p_mi
     u = _pack(start.y0, start.period, start.value, S)
     tau = tangent
     msg = f"reached {max_points} orbits"
+    fold_value = None
+    quick, slow = (5, 8) if quasi_newton else (2, 5)
     while len(br.orbits) < max_points:
         if time.perf_counter() - wall0 > time_limit:
             msg = f"time limit of {time_limit:g} s reached"
@@ -183,7 +248,8 @@ def continue_branch(prob: OrbitProblem, start: Orbit, tangent=None, S=None, p_mi
         at_corner = corners and abs(g_old) < CORNER_TOL * br.gap
         corner_msg = (f"corner at the closure gap: g_min reaches g_closure at {prob.param} = "
                       f"{br.orbits[-1].value:.6g}")
-        orb, info = correct(prob, u + ds * tau, tau, S)
+        J0 = br.orbits[-1].jacobian if quasi_newton else None
+        orb, info = correct(prob, u + ds * tau, tau, S, J0=J0)
         if orb is None:
             ds *= 0.4
             if ds >= ds_min:
@@ -194,7 +260,7 @@ def continue_branch(prob: OrbitProblem, start: Orbit, tangent=None, S=None, p_mi
             # a kink of the branch (the orbit starts to touch: the vector field switches there):
             # jump over it along the tangent
             for ds in JUMPS:
-                orb, info = correct(prob, u + ds * tau, tau, S)
+                orb, info = correct(prob, u + ds * tau, tau, S, J0=J0)
                 if orb is not None:
                     break
             if orb is None:
@@ -216,11 +282,13 @@ def continue_branch(prob: OrbitProblem, start: Orbit, tangent=None, S=None, p_mi
         if t_new[-1] * tau[-1] < 0 and ds > FOLD_DS and not at_corner:
             ds *= 0.5         # a fold inside the step: bracket it by closer orbits
             continue
+        if t_new[-1] * tau[-1] < 0 and fold_value is None:
+            fold_value = orb.value
         br.orbits.append(orb)
         br.tangents.append(t_new)
         br.s.append(br.s[-1] + float(np.linalg.norm(u_new - u)))
         u, tau = u_new, t_new
-        ds = min(ds * 1.6, ds_max) if info <= 2 else (ds * 0.6 if info >= 5 else ds)
+        ds = min(ds * 1.6, ds_max) if info <= quick else (ds * 0.6 if info >= slow else ds)
         ds = max(ds, ds_min)
         if progress:
             print(f"  orbit {len(br.orbits):3d}: {prob.param} = {orb.value:.5g}, F0 = {orb.F0:.5g} Hz, "
@@ -228,6 +296,10 @@ def continue_branch(prob: OrbitProblem, start: Orbit, tangent=None, S=None, p_mi
                   f"{np.max(np.abs(orb.multipliers)):.4g} ({time.perf_counter() - wall0:.1f} s)", file=sys.stderr)
         if not p_min <= orb.value <= p_max:
             msg = f"left the range [{p_min:g}, {p_max:g}] at {prob.param} = {orb.value:.6g}"
+            break
+        if stop_after_fold_at is not None and fold_value is not None and \
+                (orb.value >= stop_after_fold_at or fold_value >= stop_after_fold_at):
+            msg = f"passed the fold and reached {prob.param} = {orb.value:.6g} (requested {stop_after_fold_at:.6g})"
             break
         if orb.measures["amplitude"] < 1e-3 * prob.model.params.geometry.gap and len(br.orbits) > 3:
             msg = f"the orbit shrank to zero at {prob.param} = {orb.value:.6g} (a Hopf point)"

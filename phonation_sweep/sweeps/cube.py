@@ -109,8 +109,7 @@ class Layout:
             self.run_flags += ["run_status", "run_state"]
             self.n_runs = len(study.nonlinear.run_values)
         if getattr(study, "bifurcation", None) is not None:
-            from .bifurcation_study import BIFURCATION_VARS
-            self.point_floats += list(BIFURCATION_VARS)
+            self.point_floats += list(study.bifurcation.variables)
             self.point_flags += ["bifurcation_status"]
 
     @property
@@ -163,8 +162,7 @@ def variable_attrs(study) -> dict[str, dict[str, Any]]:
     floats = {**{v: {"units": u, "long_name": ln} for v, (u, ln) in THRESHOLD_VARS.items()},
               **{v: {"units": u, "long_name": ln} for c in CRITICALITY_VARS.values() for v, (u, ln) in c.items()}}
     if getattr(study, "bifurcation", None) is not None:
-        from .bifurcation_study import BIFURCATION_VARS
-        floats.update({v: {"units": u, "long_name": ln} for v, (u, ln) in BIFURCATION_VARS.items()})
+        floats.update({v: {"units": u, "long_name": ln} for v, (u, ln) in study.bifurcation.variables.items()})
     nl = study.nonlinear
     if nl is not None:
         from .study import measure_units

@@ -228,7 +228,7 @@ def parse_study(raw: Mapping[str, Any], name: str = "study") -> Study:
     bifurcation = None
     if "bifurcation" in raw:
         from .bifurcation_study import parse_bifurcation
-        bifurcation = parse_bifurcation(raw["bifurcation"])
+        bifurcation = parse_bifurcation(raw["bifurcation"], inlet=base.airways.inlet)
     if threshold is None and nonlinear is None and bifurcation is None:
         raise StudyError("nothing to compute: add a [threshold] and/or a [nonlinear] table")
 
