@@ -4,7 +4,7 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: run test venv clean bench sweep maps seed airways docs-figures
+.PHONY: run test venv clean bench sweep maps seed airways docs-figures hysteresis
 
 venv: $(STAMP)
 
@@ -51,6 +51,12 @@ airways: $(STAMP)
 	$(MAKE) sweep STUDY=studies/airways_pressure.toml
 	$(MAKE) maps MAP_CUBE=results/airways.nc MAP_X=eta MAP_Y=V_sub MAP_SEL= MAP_VARS="U0_crit f_crit P_sub_crit"
 	$(MAKE) maps MAP_CUBE=results/airways_pressure.nc MAP_X=L_supra MAP_Y=gap MAP_SEL= MAP_VARS="P_sub_crit f_crit U0_crit"
+
+# the [bifurcation] study (docs/bifurcation.md): onset-offset hysteresis of the cavity inlet over
+# gap x V_sub, 10 x 10 points on WORKERS (2) workers; prints its wall time
+hysteresis: $(STAMP)
+	@start=$$(date +%s); $(MAKE) sweep STUDY=studies/hysteresis_cavity.toml && \
+	  echo "hysteresis study: wall time $$(( $$(date +%s) - start )) s on $(WORKERS) workers"
 
 # the figures shown in README.md (docs/figures/), regenerated from the current code and preset
 docs-figures: $(STAMP)

@@ -346,12 +346,14 @@ def join(first: Branch, second: Branch, S) -> Branch:
 
 
 def bifurcation_branch(prob: OrbitProblem, threshold, p_min: float, p_max: float, run_value=None,
-                       max_points: int = 80, eps: float = 0.05, progress: bool = False) -> Branch:
+                       max_points: int = 80, eps: float = 0.05, progress: bool = False,
+                       quasi_newton: bool = False) -> Branch:
     """The whole branch of period-one orbits from the Hopf point to ``p_max``.
 
     From the Hopf point the continuation stops at the corner where the orbit first reaches the
     closure gap; the branch beyond the corner is then continued down from the orbit of a settled
     run at ``run_value`` (default ``p_max``) to the same corner, and the two pieces are joined.
+    ``quasi_newton``: the corrector of ``broyden_correct`` (see ``continue_branch``).
     """
     from .orbits import orbit_from_run
 
@@ -359,7 +361,8 @@ def bifurcation_branch(prob: OrbitProblem, threshold, p_min: float, p_max: float
         unit = "Pa" if prob.param == "P_lung" else "m/s"
         raise OrbitError(f"the {prob.param} range [{p_min:g}, {p_max:g}] {unit} is empty: "
                          f"need {prob.param}_min < {prob.param}_max")
-    a = branch_from_hopf(prob, threshold, p_min, p_max, eps=eps, max_points=max_points, progress=progress)
+    a = branch_from_hopf(prob, threshold, p_min, p_max, eps=eps, max_points=max_points, progress=progress,
+                         quasi_newton=quasi_newton)
     if not a.corner:
         return a
     v = p_max if run_value is None else run_value
@@ -368,7 +371,7 @@ def bifurcation_branch(prob: OrbitProblem, threshold, p_min: float, p_max: float
     o = orbit_from_run(prob, v)
     S = _uscales(prob, a.orbits[0].period, a.orbits[0].value)
     b = continue_branch(prob, o, S=S, p_min=p_min, p_max=np.inf, direction=-1, max_points=max_points,
-                        progress=progress)
+                        progress=progress, quasi_newton=quasi_newton)
     if not b.corner:
         a.message += f"; the branch from the run at {v:g} did not reach the corner ({b.message})"
         return a
