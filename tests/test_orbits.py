@@ -297,3 +297,36 @@ def test_bifurcation_study_point_cavity_inlet(cavity):
     assert out["hysteresis_width"] == pytest.approx(th.U0_crit - out["U0_offset_fold"], rel=1e-12)
     assert out["stable_at"] == 1.0
     assert lo.measures["amplitude"] < out["amplitude_at"] < hi.measures["amplitude"]
+
+
+@pytest.mark.slow
+def test_quasi_newton_corrector_gives_newtons_orbit_with_fewer_integrations(model, branch):
+    """The study's quasi-Newton corrector (Broyden updates of the last orbit's Jacobian) solves
+    the same equations as Newton: from the same predictor it lands on the same orbit (to the
+    shooting tolerance), with fewer integrations of a period."""
+    from phonation_sweep.solvers.continuation import _pack, _tangent, _uscales, correct
+
+    class Counting(OrbitProblem):
+        calls = 0
+
+        def flow(self, *a, **k):
+            Counting.calls += 1
+            return super().flow(*a, **k)
+
+    prob = Counting(model)
+    o = branch.orbits[5]
+    S = _uscales(prob, branch.orbits[0].period, branch.orbits[0].value)
+    tau = _tangent(o.jacobian, prob.scales(), S, _pack(o.y0, o.period, o.value, S)
+                   - _pack(branch.orbits[4].y0, branch.orbits[4].period, branch.orbits[4].value, S))
+    u_pred = _pack(o.y0, o.period, o.value, S) + 0.1 * tau
+    got = {}
+    for qn in (False, True):
+        Counting.calls = 0
+        orb, _ = correct(prob, u_pred, tau, S, J0=o.jacobian if qn else None)
+        assert orb is not None
+        got[qn] = (orb, Counting.calls)
+    (a, na), (b, nb) = got[False], got[True]
+    assert b.value == pytest.approx(a.value, rel=1e-7) and b.period == pytest.approx(a.period, rel=1e-7)
+    assert np.max(np.abs((b.y0 - a.y0) / prob.scales())) < 1e-6
+    assert np.allclose(b.multipliers, a.multipliers, atol=1e-4)
+    assert nb < na
