@@ -54,8 +54,9 @@ airways: $(STAMP)
 
 # the [bifurcation] study (docs/bifurcation.md): onset-offset hysteresis of the cavity inlet over
 # gap x V_sub, 10 x 10 points on WORKERS (2) workers; prints its wall time
+HYSTERESIS_STUDY ?= studies/hysteresis_cavity.toml
 hysteresis: $(STAMP)
-	@start=$$(date +%s); $(MAKE) sweep STUDY=studies/hysteresis_cavity.toml && \
+	@start=$$(date +%s); $(MAKE) sweep STUDY=$(HYSTERESIS_STUDY) && \
 	  echo "hysteresis study: wall time $$(( $$(date +%s) - start )) s on $(WORKERS) workers"
 
 # the figures shown in README.md (docs/figures/), regenerated from the current code and preset
