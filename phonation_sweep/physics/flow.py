@@ -252,22 +252,32 @@ def aero_forces(V1, V2, Vd1, Vd2, Qin, Qin_dot, P_static, phase, fl, x, a_rest, 
         p1k = phi[0, k]
         p2k = phi[1, k]
         Qk = Qin + Phi[0, k] * Vd1 + Phi[1, k] * Vd2
-        uk = Qk / Hk
-        f0 = (Qin_dot + uk * (p1k * Vd1 + p2k * Vd2)) / Hk
-        if visc == 1 or visc == 3:
-            f0 += kp * nu * uk / (Hk * (Hk + sl))
-        fa1 = Phi[0, k] / Hk
-        fa2 = Phi[1, k] / Hk
-        fq = 0.0
-        fr = 0.0
         dx = x_prev - x[k]
         if qparts:
+            # the same terms with two divisions instead of eight (the divisions dominate the
+            # cost of a node; equal to the flow inlet's lines below up to rounding)
             fq = 1.0 / Hk
-            fr = (p1k * Vd1 + p2k * Vd2) / (Hk * Hk)
+            wk = p1k * Vd1 + p2k * Vd2
+            uk = Qk * fq
+            f0 = (Qin_dot + uk * wk) * fq
+            fr = wk * fq * fq
             if visc == 1 or visc == 3:
-                fr += kp * nu / (Hk * Hk * (Hk + sl))
+                vk = kp * nu * fq / (Hk + sl)
+                f0 += uk * vk
+                fr += fq * vk
+            fa1 = Phi[0, k] * fq
+            fa2 = Phi[1, k] * fq
             Iq += 0.5 * (fq + fq_prev) * dx
             Ir += 0.5 * (fr + fr_prev) * dx
+        else:
+            uk = Qk / Hk
+            f0 = (Qin_dot + uk * (p1k * Vd1 + p2k * Vd2)) / Hk
+            if visc == 1 or visc == 3:
+                f0 += kp * nu * uk / (Hk * (Hk + sl))
+            fa1 = Phi[0, k] / Hk
+            fa2 = Phi[1, k] / Hk
+            fq = 0.0
+            fr = 0.0
         I0 += 0.5 * (f0 + f0_prev) * dx
         Ia1 += 0.5 * (fa1 + fa1_prev) * dx
         Ia2 += 0.5 * (fa2 + fa2_prev) * dx
