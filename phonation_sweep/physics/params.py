@@ -257,8 +257,11 @@ class AirwayParams:
     R_supra, L_supra : supraglottal load, p_FS = R_supra U_FS + L_supra dU_FS/dt [Pa s/m^3, kg/m^4]
     g_min : for the cavity and pressure inlets, the gap below which the glottis counts as closed
         (the flow, already near zero there, is set to zero) [m]; the flow inlet uses g_closure
-    tau_fraction : for the cavity and pressure inlets, RK4 sub-steps are at most this fraction of
-        the relaxation time of Q_in (inertance / resistance, which vanishes at closure) [-]
+    tau_fraction : for the cavity and pressure inlets, where this fraction of the relaxation time
+        tau of Q_in (inertance / resistance, which vanishes at closure) is below the RK4 step, the
+        stiff step below is taken instead [-]
+    gap_fraction : there, linearly implicit (Rosenbrock-W) steps advance the gap g by at most this
+        fraction of itself [-]; 0 takes RK4 sub-steps of tau_fraction tau instead (the former scheme)
     mean_free_path : for the cavity and pressure inlets, the mean free path of the air lambda [m]
         of the first-order slip correction of the Poiseuille loss, k_P nu u / (H (H + 3 lambda))
         (plane Poiseuille flow with Maxwell slip, channel height 2H); 0 (default) is the
@@ -275,6 +278,7 @@ class AirwayParams:
     L_supra: float = 0.0
     g_min: float = 2e-6
     tau_fraction: float = 1.0
+    gap_fraction: float = 0.25
     mean_free_path: float = 0.0
 
     def validate(self) -> None:
@@ -288,6 +292,7 @@ class AirwayParams:
             check_range(name, getattr(self, name), "kg/m^4", 0, 1e8, lo_open=False)
         check_range("g_min", self.g_min, "m", 0, 1e-3)
         check_range("tau_fraction", self.tau_fraction, "", 0, 2.5)
+        check_range("gap_fraction", self.gap_fraction, "", 0, 1, lo_open=False)
         check_range("mean_free_path", self.mean_free_path, "m", 0, 1e-5, lo_open=False)
 
 
@@ -303,7 +308,7 @@ PARAM_UNITS = {
     "dt": "s", "g_closure": "m", "event_tol": "s", "near_closure_substeps": "1",
     "U0_reference": "", "contact_law": "", "rotary_inertia": "",
     "inlet": "", "V_sub": "m^3", "c_air": "m/s", "P_lung": "Pa", "R_sub": "Pa s/m^3", "L_sub": "kg/m^4",
-    "R_supra": "Pa s/m^3", "L_supra": "kg/m^4", "g_min": "m", "tau_fraction": "1",
+    "R_supra": "Pa s/m^3", "L_supra": "kg/m^4", "g_min": "m", "tau_fraction": "1", "gap_fraction": "1",
     "mean_free_path": "m",
 }
 

@@ -27,7 +27,7 @@ for the pressure inlet) or any numeric model parameter (the model is rebuilt for
 Airway inlets (``airways.py``): the state has ``Model.n_state`` = 5 (pressure: + Q_in) or 6
 (cavity: + Q_in, P_sub) components; the glottis counts as closed below ``airways.g_min`` (the
 closure gap of the flow map), and the integrator's sub-steps of the relaxation time of Q_in
-(``airways.tau_fraction``) are used as in a run.
+(``airways.tau_fraction``, ``airways.gap_fraction``) are used as in a run.
 """
 from __future__ import annotations
 
@@ -143,7 +143,7 @@ class OrbitProblem:
         (ts, ys, ws, ph, n_out, ev_t, ev_k, n_ev, y, w, phase, status, n_step) = integrate(
             y0.copy(), np.zeros(2), phase, 0.0, float(T), num.dt, 0, U0, 0.0, model.flow_factor, ps2, ps1,
             gc, EVENT_TOL, every, 2.0, 20 * geo.H0, model.kernel_args(), geo.x.shape[0],
-            num.near_closure_substeps, p.airways.tau_fraction)
+            num.near_closure_substeps, p.airways.tau_fraction, p.airways.gap_fraction)
         n_imp = int(np.sum(ev_k[:n_ev] == EV_IMPACT))
         if samples:
             return ts[:n_out], ys[:n_out], ph[:n_out], int(status), n_imp

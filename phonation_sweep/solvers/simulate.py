@@ -36,25 +36,17 @@ from numba import njit
 
 from .. import __version__
 from ..physics.flow import R_G, R_OPEN, R_PSUB0, R_PSUBA, R_QFS, R_QMIN, R_XFS, R_XMIN
-from ..physics.geometry import basis_integral, throat
+from ..physics.geometry import GC_L1, basis_integral, throat
 from ..physics.model import (D_FH, D_PFS, D_PSUB, D_QDOT, D_SIZE, D_STRESS, D_TAU, Model,
                              aero_generalized_force, evaluate)
 from ..io.output import cf_attributes, params_attrs
 from ..physics.params import ModelParams, ParameterError, check_range
+from .stiff_step import _power, prepare, w_step
 
 STATUS_NAMES = {0: "ok", 2: "blew_up"}
 EV_IMPACT, EV_RELEASE, EV_CLOSE, EV_OPEN = 1, 2, 3, 4
 #: largest number of stored samples of one run (about 5 GB of output at 30 variables)
 MAX_SAMPLES = 2e7
-
-
-@njit(cache=True)
-def _power(y, dy, res, B):
-    """(aerodynamic power, damping power) [W] at a state whose derivative was just evaluated."""
-    Fa1, Fa2 = aero_generalized_force(res, dy)
-    pa = Fa1 * y[2] + Fa2 * y[3]
-    pd = (y[2] * (B[0, 0] * y[2] + B[0, 1] * y[3]) + y[3] * (B[1, 0] * y[2] + B[1, 1] * y[3]))
-    return pa, pd
 
 
 @njit(cache=True)
@@ -109,10 +101,13 @@ def _events(g_old, g_new, gc, phase):
 
 @njit(cache=True)
 def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc, event_tol, out_every,
-              V1_max, V2_max, m, n_grid, n_sub, tau_fraction=0.5):
+              V1_max, V2_max, m, n_grid, n_sub, tau_fraction=0.5, gap_fraction=0.0):
     """Integrate from t0 to t1 (RK4, events); see the module docstring.
 
-    The state length is y0's (``Model.n_state``); ``tau_fraction`` bounds the airway sub-steps.
+    The state length is y0's (``Model.n_state``).  Airway inlets: where ``tau_fraction`` tau is
+    below the step, ``gap_fraction`` > 0 takes Rosenbrock-W steps (``stiff_step``) that advance
+    the gap by at most that fraction; ``gap_fraction`` = 0 takes RK4 sub-steps of
+    ``tau_fraction`` tau instead.
 
     ``w0`` holds the accumulated aerodynamic work and damping loss [J] at t0.
     Returns (ts, ys, ws, phases, n_out, ev_t, ev_kind, n_ev, y, w, phase, status, n_step) where status is
@@ -141,6 +136,14 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
     ytry = np.empty(ns)
     dw = np.empty(2)
     dwtry = np.empty(2)
+    # the stiff step's work arrays
+    J = np.zeros((ns, ns))
+    W = np.zeros((ns, ns))
+    piv = np.zeros(ns, dtype=np.int64)
+    K = np.zeros((4, ns))
+    f0 = np.empty(ns)
+    p0 = np.empty(2)
+    L1 = m[5][GC_L1]
     w = w0.copy()
     tau_est = -1.0
     c = m[5]
@@ -169,16 +172,32 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
                 h = min(h, dt / n_sub)
                 if t_target - (t + h) < 1e-9 * dt:
                     h = t_target - t
+            stiff = False
             if ns > 4 and phase == 1:
-                # airway inlets: resolve the relaxation time of Q_in, which vanishes at closure
-                # (from the last stage of the previous step, which ends where this one starts)
+                # airway inlets: the relaxation time of Q_in vanishes at closure (tau from the last
+                # stage of the previous step, which ends where this one starts)
                 tau = tau_est if tau_est > 0.0 else _tau(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf,
                                                          pbuf, k1)
-                if tau_fraction * tau < h:
+                if tau_fraction * tau < h and gap_fraction > 0.0:
+                    # a Rosenbrock-W step, the gap advancing by at most gap_fraction of itself
+                    # (dg/dt = -phi(x_min) . V'), so that its Jacobian stays representative
+                    stiff = True
+                    gt, xt = throat(y[0], y[1], c)
+                    gdot = abs((xt - L1) * y[2] + y[3])
+                    if gdot * h > gap_fraction * gt:
+                        h = max(gap_fraction * gt / gdot, 1e-6 * dt)
+                        if t_target - (t + h) < 1e-9 * dt:
+                            h = t_target - t
+                elif tau_fraction * tau < h:
                     h = max(tau_fraction * tau, 1e-6 * dt)
                     if t_target - (t + h) < 1e-9 * dt:
                         h = t_target - t
-            _rk4(y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1, k2, k3, k4, tmp, ynew, dw)
+            if stiff:
+                prepare(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, tmp, k1, p0)
+                w_step(y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, p0, W, piv, K, tmp,
+                       k1, ynew, dw)
+            else:
+                _rk4(y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1, k2, k3, k4, tmp, ynew, dw)
             tau_est = res[D_TAU] if (ns > 4 and phase == 1) else -1.0
             g_new = throat(ynew[0], ynew[1], c)[0]
             ev = _events(g_old, g_new, gc, phase)
@@ -191,8 +210,12 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
             hi = h
             while hi - lo > event_tol:
                 mid = 0.5 * (lo + hi)
-                _rk4(y, t, mid, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1, k2, k3, k4, tmp,
-                     ytry, dwtry)
+                if stiff:
+                    w_step(y, t, mid, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, p0, W, piv, K,
+                           tmp, k1, ytry, dwtry)
+                else:
+                    _rk4(y, t, mid, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1, k2, k3, k4, tmp,
+                         ytry, dwtry)
                 e = _events(g_old, throat(ytry[0], ytry[1], c)[0], gc, phase)
                 if e != 0:
                     hi = mid
@@ -386,7 +409,7 @@ def simulate(params: ModelParams | Model, U0: float | None, duration: float, *, 
         (ts, ys, ws, ph, n_out, ev_t, ev_k, n_ev, y, w, phase, status, n_step) = integrate(
             y, w, phase, t, t1, dt, n_step, drive, U0_rate, model.flow_factor, ps2, ps1, gc, p.numerics.event_tol,
             int(output_every), V1_max, V2_max, margs, n_grid, p.numerics.near_closure_substeps,
-            p.airways.tau_fraction)
+            p.airways.tau_fraction, p.airways.gap_fraction)
         chunks.append((ts[:n_out].copy(), ys[:n_out].copy(), ph[:n_out].copy(), ws[:n_out].copy()))
         events.append((ev_t[:n_ev].copy(), ev_k[:n_ev].copy()))
         t = t1

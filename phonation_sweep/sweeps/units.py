@@ -43,6 +43,7 @@ PARAM_LONG_NAMES: dict[str, str] = {
     "c_air": "speed of sound in air", "P_lung": "lung pressure", "R_sub": "subglottal resistance",
     "L_sub": "subglottal inertance", "R_supra": "supraglottal resistance", "L_supra": "supraglottal inertance",
     "g_min": "closure gap of the airway inlets", "tau_fraction": "airway sub-step over Q_in relaxation time",
+    "gap_fraction": "gap advance per stiff airway step",
     "mean_free_path": "mean free path of the air (slip correction of the Poiseuille loss)",
 }
 

@@ -123,5 +123,6 @@ ORIGINS = {
     "g_min": "numerics: closure gap of the airway inlets, chosen by the convergence study in docs/verification.md "
              "(for the impact stress it acts as a model parameter: docs/airways.md, closure)",
     "tau_fraction": "numerics: sub-step bound of the airway inlets (docs/verification.md)",
+    "gap_fraction": "numerics: gap advance per stiff step of the airway inlets (docs/airways.md, stiffness)",
     "mean_free_path": "seed: none (0, the continuum Poiseuille loss; the slip correction is optional, docs/airways.md)",
 }

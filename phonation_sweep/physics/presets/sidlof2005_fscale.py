@@ -84,5 +84,5 @@ ORIGINS = {
 from .sidlof2005 import ORIGINS as _DEFAULT_ORIGINS  # noqa: E402
 
 ORIGINS.update({k: _DEFAULT_ORIGINS[k] for k in ("inlet", "V_sub", "c_air", "P_lung", "R_sub", "L_sub",
-                                                 "R_supra", "L_supra", "g_min", "tau_fraction",
+                                                 "R_supra", "L_supra", "g_min", "tau_fraction", "gap_fraction",
                                                  "mean_free_path")})
