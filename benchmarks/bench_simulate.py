@@ -10,6 +10,9 @@ from phonation_sweep.physics.model import Model
 from phonation_sweep.physics.presets import get_preset
 from phonation_sweep.solvers.simulate import simulate
 
+#: interleaved repetitions of the CPU-time comparison
+REPEAT = 3
+
 
 def main():
     p = get_preset("sidlof2005")
@@ -34,8 +37,9 @@ def main():
           f"{Tn / wall_nb:.3f}")
     print(f"speed ratio compiled / numpy: {wall_np / wall_nb:.1f}x")
     print(f"target 1 s of phonation in <= 2 s wall: {'met' if wall <= 2.0 else 'NOT met'} ({wall:.3f} s)")
-    # the cavity inlet (V_sub = 50 cm^3): Q_in and P_sub are states, sub-steps resolve the relaxation
-    # time of Q_in near closure; ratio against the flow inlet above, in the same process
+    # the cavity inlet (V_sub = 50 cm^3): Q_in and P_sub are states; near closure, where the
+    # relaxation time of Q_in is below the step, Rosenbrock-W steps (solvers/stiff_step.py);
+    # ratio against the flow inlet above, in the same process
     cav = Model.from_params(p.with_overrides({"inlet": "cavity", "V_sub": 5e-5}))
     simulate(cav, 2.8, 0.01)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -46,11 +50,26 @@ def main():
           f"cost relative to the flow inlet: {wall_c / wall:.2f}x")
     print(f"target >= 1 s of phonation per wall s (cavity): {'met' if wall_c <= T else 'NOT met'}")
     # on a shared machine the wall time includes waiting for a core; the process's CPU time is the
-    # cost on one core (the solver is single-threaded)
-    print(f"CPU time of this process: flow inlet {cpu:.3f} s, cavity {cpu_c:.3f} s for {T:.2f} s simulated "
-          f"-> cavity {T / cpu_c:.2f} simulated s per CPU s (ratio cavity / flow {cpu_c / cpu:.2f}x); "
-          f"target >= 1 s of phonation per second of one core: {'met' if cpu_c <= T else 'NOT met'}")
-
+    # cost on one core (the solver is single-threaded).  Best of REPEAT interleaved runs of each inlet
+    # (the first pair is the one above), and the former scheme (RK4 sub-steps of the relaxation time,
+    # gap_fraction = 0) for comparison
+    old = Model.from_params(p.with_overrides({"inlet": "cavity", "V_sub": 5e-5, "gap_fraction": 0.0}))
+    simulate(old, 2.8, 0.01)
+    best = {"flow": cpu, "cavity": cpu_c, "cavity, RK4 sub-steps": np.inf}
+    runs = {"flow": model, "cavity": cav, "cavity, RK4 sub-steps": old}
+    for k in range(REPEAT):
+        for name, m in runs.items():
+            if k == 0 and name != "cavity, RK4 sub-steps":
+                continue
+            c0 = time.process_time()
+            simulate(m, 2.8, T)
+            best[name] = min(best[name], time.process_time() - c0)
+    cf, cc, co = best["flow"], best["cavity"], best["cavity, RK4 sub-steps"]
+    print(f"CPU time of this process (best of {REPEAT}) for {T:.2f} s simulated: flow inlet {cf:.3f} s, cavity {cc:.3f} s "
+          f"-> cavity {T / cc:.2f} simulated s per CPU s (ratio cavity / flow {cc / cf:.2f}x); former RK4 sub-steps "
+          f"{co:.3f} s ({T / co:.2f} per CPU s, {co / cc:.2f}x the cost)")
+    print(f"target >= 1 s of phonation per second of one core (cavity): {'met' if cc <= T else 'NOT met'}; "
+          f">= 1.5 s: {'met' if 1.5 * cc <= T else 'NOT met'}")
 
 if __name__ == "__main__":
     main()

@@ -105,11 +105,6 @@ def aero_forces(V1, V2, Vd1, Vd2, Qin, Qin_dot, P_static, phase, fl, x, a_rest, 
     H0 = c[GC_H0]
     for i in range(R_SIZE):
         res[i] = 0.0
-    for k in range(n):
-        pbuf[0, k] = 0.0
-        pbuf[1, k] = 0.0
-        pbuf[2, k] = 0.0
-        pbuf[3, k] = 0.0
     g, xm = throat(V1, V2, c)
     res[R_G] = g
     res[R_XMIN] = xm
@@ -120,6 +115,11 @@ def aero_forces(V1, V2, Vd1, Vd2, Qin, Qin_dot, P_static, phase, fl, x, a_rest, 
         # closed glottis: no flow; optional static pressure upstream of the contact point
         res[R_XFS] = xm
         res[R_OPEN] = 0.0
+        for k in range(n):
+            pbuf[0, k] = 0.0
+            pbuf[1, k] = 0.0
+            pbuf[2, k] = 0.0
+            pbuf[3, k] = 0.0
         if fl[FL_STATIC] > 0.0 and P_static != 0.0:
             res[R_PSUB0] = P_static
             F1 = 0.0
@@ -193,11 +193,13 @@ def aero_forces(V1, V2, Vd1, Vd2, Qin, Qin_dot, P_static, phase, fl, x, a_rest, 
             pfsa1 = Ls * 2.0 * h * Ph1
             pfsa2 = Ls * 2.0 * h * Ph2
             pfsq = Ls * 2.0 * h
-        for k in range(kf + 1, n):
-            pbuf[0, k] = pfs0
-            pbuf[1, k] = pfsa1
-            pbuf[2, k] = pfsa2
-            pbuf[3, k] = pfsq
+    # downstream of x_FS the pressure is p_FS (0 without a supraglottal load); upstream the
+    # loop below writes every node
+    for k in range(kf + 1, n):
+        pbuf[0, k] = pfs0
+        pbuf[1, k] = pfsa1
+        pbuf[2, k] = pfsa2
+        pbuf[3, k] = pfsq
     res[R_QFS] = Qf
     res[R_PFS0] = pfs0
     res[R_PFSA] = pfsa1
