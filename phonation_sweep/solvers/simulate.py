@@ -15,9 +15,11 @@ status ``blew_up`` and returns the data up to that point.
 
 Airway inlets (``cavity``, ``pressure``; see ``airways.py``): the state has ``Model.n_state``
 components (Q_in, and P_sub for the cavity).  The relaxation time tau of Q_in (inertance over
-resistance) vanishes as the glottis closes, so while open each step is split into sub-steps of at
-most ``tau_fraction`` tau (tau from the last stage of the previous step, which ends where the new
-one starts), which keeps the explicit RK4 stable (|h lambda| <= 2 < 2.78).  The glottis counts as
+resistance) vanishes as the glottis closes: while open, where ``tau_fraction`` tau (tau from the
+last stage of the previous step, which ends where the new one starts) is below the step, a
+linearly implicit Rosenbrock-W step (``stiff_step.py``) is taken instead of RK4, the gap advancing
+by at most ``gap_fraction`` of itself; ``gap_fraction`` = 0 splits the step into RK4 sub-steps of
+``tau_fraction`` tau instead (the former scheme, |h lambda| <= 2 < 2.78).  The glottis counts as
 closed below ``g_min``: the flow through the throat, Q_in + Phi(x_min) . V', already a small
 fraction of its mean there, is set to zero and restarts from zero on opening; while closed, Q_in is
 the air displaced by the fold upstream of the contact, -Phi(x_min) . V', P_sub loads the fold
