@@ -261,7 +261,8 @@ class AirwayParams:
         tau of Q_in (inertance / resistance, which vanishes at closure) is below the RK4 step, the
         stiff step below is taken instead [-]
     gap_fraction : there, linearly implicit (Rosenbrock-W) steps advance the gap g by at most this
-        fraction of itself [-]; 0 takes RK4 sub-steps of tau_fraction tau instead (the former scheme)
+        fraction of itself [-] (at most 0.5: 1 blew up); 0 takes RK4 sub-steps of tau_fraction tau
+        instead (the former scheme)
     mean_free_path : for the cavity and pressure inlets, the mean free path of the air lambda [m]
         of the first-order slip correction of the Poiseuille loss, k_P nu u / (H (H + 3 lambda))
         (plane Poiseuille flow with Maxwell slip, channel height 2H); 0 (default) is the
@@ -292,7 +293,7 @@ class AirwayParams:
             check_range(name, getattr(self, name), "kg/m^4", 0, 1e8, lo_open=False)
         check_range("g_min", self.g_min, "m", 0, 1e-3)
         check_range("tau_fraction", self.tau_fraction, "", 0, 2.5)
-        check_range("gap_fraction", self.gap_fraction, "", 0, 1, lo_open=False)
+        check_range("gap_fraction", self.gap_fraction, "", 0, 0.5, lo_open=False)
         check_range("mean_free_path", self.mean_free_path, "m", 0, 1e-5, lo_open=False)
 
 
