@@ -68,9 +68,10 @@ def prepare(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, y
             J[i, j] = (ftmp[i] - f0[i]) / d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _factor(J, h, W, piv):
-    """LU factors (partial pivoting, in place in W) of I - gamma h J."""
+    """LU factors (partial pivoting, in place in W) of I - gamma h J (a zero pivot gives non-finite
+    numbers, which the integrator flags as a blow-up, not an exception)."""
     n = J.shape[0]
     for i in range(n):
         for j in range(n):
@@ -90,7 +91,7 @@ def _factor(J, h, W, piv):
                 W[i, j] -= W[i, k] * W[k, j]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _solve(W, piv, b):
     """Solve in place with the factors of ``_factor``."""
     n = b.shape[0]
