@@ -3,7 +3,7 @@
 The relaxation time tau of the inlet flow Q_in (inertance over resistance) falls like g^2 as the
 glottis closes, down to about 0.01 us at g = 1 um, so an explicit step is limited to about tau.
 Where tau is below the step, ``simulate.integrate`` takes this step instead: ROS34PW2 (Rang &
-Angermann 2005, BIT 45, table 4.1): four stages, order 3, L-stable and stiffly accurate, and a
+Angermann 2005, BIT Numer. Math. 45): four stages, order 3, L-stable and stiffly accurate, and a
 W-method, i.e. of order 3 with any approximation J of the Jacobian.  The stiffness enters only
 through the linear solves with W = I - gamma h J, so the step is not limited by tau.
 
