@@ -51,13 +51,12 @@ P_LUNG_MAX = 9000.0
 #: the pressure case of the convergence study runs at this multiple of its threshold lung pressure
 #: (at 1.3 the oscillation of the default preset grows past the channel's size within 0.5 s)
 P_LUNG_FACTOR = 1.1
-DT_LEVELS = (2e-5, 1e-5, 5e-6, 2.5e-6)        # at g_min = G_FIXED
-G_FIXED = 2e-6
-G_LEVELS = (8e-6, 4e-6, 2e-6, 1e-6, 5e-7)     # at dt = DT_FIXED
+DT_LEVELS = (2e-5, 1e-5, 5e-6, 2.5e-6)        # at the default g_min
 DT_FIXED = 5e-6
-#: the mean free path of air (20 C, 1 atm) [m] and the finer g_min sequence of table (d)
-LAMBDA_AIR = 6.8e-8
-G_LEVELS_SLIP = (5e-7, 2.5e-7, 1.25e-7, 6.25e-8, 3.125e-8)
+#: g_min halved down to half the default (4 nm) at dt = DT_FIXED, with the default slip-corrected loss
+G_LEVELS = (6.4e-8, 3.2e-8, 1.6e-8, 8e-9, 4e-9, 2e-9)
+#: the continuum loss (mean_free_path = 0) and the inviscid flow, g_min halved 8 -> 0.5 um
+G_LEVELS_CONTINUUM = (8e-6, 4e-6, 2e-6, 1e-6, 5e-7)
 #: names of the generated blocks (scripts/update_docs.py leaves them to this script)
 BLOCKS = ("airways_thresholds", "airways_threshold_summary", "airways_convergence",
           "airways_convergence_summary", "airways_limits", "airways_growth_check", "airways_mass",
@@ -271,17 +270,19 @@ def convergence():
     summ = {}
     for name, base, drive, T, title in specs:
         w(f"**{title}** (preset `{PRESET}`; measures over the settled cycles, SPL and MFDR from the raw flow)\n")
-        a = _table(w, f"(a) dt halved at g_min = {G_FIXED * 1e6:g} um",
-                   [(base.with_overrides({"g_min": G_FIXED, "dt": dt}), drive) for dt in DT_LEVELS], T)
-        b = _table(w, f"(b) g_min halved at dt = {DT_FIXED * 1e6:g} us",
+        g0 = base.airways.g_min
+        a = _table(w, f"(a) dt halved at the default g_min = {g0 * 1e9:g} nm",
+                   [(base.with_overrides({"dt": dt}), drive) for dt in DT_LEVELS], T)
+        b = _table(w, f"(b) g_min halved at dt = {DT_FIXED * 1e6:g} us (slip-corrected loss, mean_free_path = "
+                      f"{base.airways.mean_free_path:g} m, the default)",
                    [(base.with_overrides({"g_min": g, "dt": DT_FIXED}), drive) for g in G_LEVELS], T)
-        c = _table(w, f"(c) as (b) with the inviscid flow (viscous = none)",
-                   [(base.with_overrides({"g_min": g, "dt": DT_FIXED, "viscous": "none"}), drive) for g in G_LEVELS],
-                   T) if name == "cavity" else None
-        d = _table(w, f"(d) g_min halved at dt = {DT_FIXED * 1e6:g} us with the slip correction of the Poiseuille "
-                      f"loss, mean_free_path = {LAMBDA_AIR:g} m",
-                   [(base.with_overrides({"g_min": g, "dt": DT_FIXED, "mean_free_path": LAMBDA_AIR}), drive)
-                    for g in G_LEVELS_SLIP], T)
+        c = _table(w, f"(c) g_min halved at dt = {DT_FIXED * 1e6:g} us with the inviscid flow (viscous = none)",
+                   [(base.with_overrides({"g_min": g, "dt": DT_FIXED, "viscous": "none"}), drive)
+                    for g in G_LEVELS_CONTINUUM], T) if name == "cavity" else None
+        d = _table(w, f"(d) g_min halved at dt = {DT_FIXED * 1e6:g} us with the continuum (no-slip) loss, "
+                      "mean_free_path = 0",
+                   [(base.with_overrides({"g_min": g, "dt": DT_FIXED, "mean_free_path": 0.0}), drive)
+                    for g in G_LEVELS_CONTINUUM], T)
         summ[name] = (title, a, b, c, d)
     return {"airways_convergence": out.getvalue(), "airways_convergence_summary": _conv_summary(summ)}
 
@@ -292,27 +293,33 @@ def _last(inc):
 
 def _conv_summary(summ):
     s = []
+    um = lambda g: f"{g * 1e6:g} µm"   # noqa: E731
+    nm = lambda g: f"{g * 1e9:g} nm"   # noqa: E731
     for name, (title, a, b, c, d) in summ.items():
         worst_a = max(MEASURES, key=lambda n: abs(a[1][-1, MEASURES.index(n)]))
         met_a = all(abs(a[1][-1, k]) < 0.5 for k in range(5))
-        s.append(f"* **{title}.**  dt halved at g_min = {G_FIXED * 1e6:g} µm, last halving: {_last(a[1])} "
+        met_b = all(abs(b[1][-1, k]) < 0.5 for k in range(5))
+        s.append(f"* **{title}.**  dt halved at the default g_min, last halving: {_last(a[1])} "
                  f"({'all five measures of the issue below 0.5 %' if met_a else 'NOT all of the five below 0.5 %'}"
                  f"; largest {worst_a}).  g_min halved at dt = {DT_FIXED * 1e6:g} µs, last halving "
-                 f"({G_LEVELS[-2] * 1e6:g} → {G_LEVELS[-1] * 1e6:g} µm): {_last(b[1])}.")
+                 f"({nm(G_LEVELS[-2])} → {nm(G_LEVELS[-1])}): {_last(b[1])} "
+                 f"({'all five below 0.5 %' if met_b else 'NOT all of the five below 0.5 %'}).")
         st = b[1][:, 1]
         ratios = np.abs(st[1:] / st[:-1])
-        s.append(f"  Ratio of successive stress increments in g_min: {', '.join(f'{r:.2f}' for r in ratios)} "
+        s.append(f"  Peak impact stress increments per halving of g_min {nm(G_LEVELS[0])} → {nm(G_LEVELS[-1])}: "
+                 f"{', '.join(f'{v:+.3f}' for v in st)} %, ratios {', '.join(f'{r:.2f}' for r in ratios)} "
                  "(convergence needs < 1; 0.5 for a first-order error, √2 ≈ 1.41 for an impulse ∝ g_min^(−1/2)).")
         if c is not None:
             stc = c[1][:, 1]
             rc = np.abs(stc[1:] / stc[:-1])
-            s.append(f"  Inviscid flow (viscous = none), same g_min sequence: stress increments "
+            s.append(f"  Inviscid flow (viscous = none), g_min {um(G_LEVELS_CONTINUUM[0])} → "
+                     f"{um(G_LEVELS_CONTINUUM[-1])}: stress increments "
                      f"{', '.join(f'{v:+.3f}' for v in stc)} %, ratios {', '.join(f'{r:.2f}' for r in rc)}; "
                      f"last halving {_last(c[1])}.")
         std = d[1][:, 1]
         rd = np.abs(std[1:] / std[:-1])
-        s.append(f"  With the slip correction (mean_free_path = {LAMBDA_AIR:g} m), g_min "
-                 f"{G_LEVELS_SLIP[0] * 1e6:g} → {G_LEVELS_SLIP[-1] * 1e6:g} µm: stress increments "
+        s.append(f"  Continuum (no-slip) loss, mean_free_path = 0, g_min {um(G_LEVELS_CONTINUUM[0])} → "
+                 f"{um(G_LEVELS_CONTINUUM[-1])}: stress increments "
                  f"{', '.join(f'{v:+.3f}' for v in std)} %, ratios {', '.join(f'{r:.2f}' for r in rd)}; "
                  f"last halving {_last(d[1])}.")
     return "\n".join(s) + "\n"

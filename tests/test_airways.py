@@ -234,7 +234,7 @@ def test_flow_inlet_reads_none_of_the_other_inlets_parameters(preset, model, flo
     bit for bit with every parameter of INLET_ONLY that does not list 'flow' changed."""
     from phonation_sweep.physics.params import INLET_ONLY
     values = {"V_sub": 1e-6, "c_air": 300.0, "P_lung": 900.0, "R_sub": 1e4, "L_sub": 300.0, "g_min": 5e-6,
-              "tau_fraction": 0.5, "mean_free_path": 6.8e-8}
+              "tau_fraction": 0.5, "mean_free_path": 1e-7, "gap_fraction": 0.1}
     assert set(values) == {k for k, inlets in INLET_ONLY.items() if "flow" not in inlets}
     other = Model.from_params(preset.with_overrides(values))
     th = find_threshold(other, criticality="none")

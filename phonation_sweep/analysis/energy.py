@@ -34,11 +34,13 @@ def channel_energy_budget(model, ds, P_lung: float) -> dict[str, float]:
     integral of |wall power|), ``lung`` (P_lung U_in) and ``lung_side`` (R_sub U_in^2 + P_sub U_in
     + the change of 1/2 L_sub U_in^2; U_in = 2 h Q_in the volume flow, W per whole glottis).
     """
+    from ..physics import flow
     from ..physics.geometry import surface
 
     p = model.params
     geo, rho, nu, kp = model.geometry, p.fluid.rho, p.fluid.nu, p.fluid.poiseuille_coefficient
     h2 = 2 * p.geometry.h
+    slip = float(model.fl[flow.FL_SLIP])   # 3 lambda: the loss is k_P nu u / (H (H + slip))
     x, t = geo.x, ds.time.values
     rows = []
     for i in range(len(t)):
@@ -55,7 +57,7 @@ def channel_energy_budget(model, ds, P_lung: float) -> dict[str, float]:
         uf = ld["Q_FS"] / Hf
         dHf = -(Vd @ np.array([np.interp(xfs, x, geo.phi[0]), np.interp(xfs, x, geo.phi[1])]))
         rows.append((np.trapezoid(np.r_[(0.5 * rho * u**2 * H)[:k], 0.5 * rho * uf**2 * Hf], xs),
-                     np.trapezoid(np.r_[(kp * rho * nu * u**2 / H)[:k], kp * rho * nu * uf**2 / Hf], xs),
+                     np.trapezoid(np.r_[(kp * rho * nu * u**2 / (H + slip))[:k], kp * rho * nu * uf**2 / (Hf + slip)], xs),
                      np.trapezoid(np.r_[(ld["p"] * -(Vd @ geo.phi))[:k], ld["p_FS"] * dHf], xs),
                      (ld["P_sub"] + 0.5 * rho * u[0] ** 2) * Qin,
                      (ld["p_FS"] + 0.5 * rho * uf**2) * ld["Q_FS"], 0.5 * rho * uf**2 * Hf))

@@ -260,7 +260,9 @@ class AirwayParams:
     R_sub, L_sub : subglottal (tracheal) resistance [Pa s/m^3] and inertance [kg/m^4]
     R_supra, L_supra : supraglottal load, p_FS = R_supra U_FS + L_supra dU_FS/dt [Pa s/m^3, kg/m^4]
     g_min : for the cavity and pressure inlets, the gap below which the glottis counts as closed
-        (the flow, already near zero there, is set to zero) [m]; the flow inlet uses g_closure
+        (the flow, already near zero there, is set to zero) [m]; a numerical regularisation whose
+        limit g_min -> 0 exists with the slip-corrected loss (default 4 nm, chosen by the
+        convergence study in docs/airways.md); the flow inlet uses g_closure
     tau_fraction : for the cavity and pressure inlets, where this fraction of the relaxation time
         tau of Q_in (inertance / resistance, which vanishes at closure) is below the RK4 step, the
         stiff step below is taken instead [-]
@@ -269,9 +271,9 @@ class AirwayParams:
         instead (the former scheme)
     mean_free_path : for the cavity and pressure inlets, the mean free path of the air lambda [m]
         of the first-order slip correction of the Poiseuille loss, k_P nu u / (H (H + 3 lambda))
-        (plane Poiseuille flow with Maxwell slip, channel height 2H); 0 (default) is the
-        continuum loss.  About 6.8e-8 m for air at 20 C and 1 atm.  It makes the squeeze-film
-        impulse at closure finite (docs/airways.md, closure)
+        (plane Poiseuille flow with Maxwell slip, channel height 2H); default 6.8e-8 m, air at
+        20 C and 1 atm; 0 is the continuum loss.  It makes the squeeze-film impulse at closure
+        finite, so that the closure converges as g_min -> 0 (docs/airways.md, closure)
     """
     inlet: str = "flow"
     V_sub: float = 5e-5
@@ -281,10 +283,10 @@ class AirwayParams:
     L_sub: float = 0.0
     R_supra: float = 0.0
     L_supra: float = 0.0
-    g_min: float = 2e-6
+    g_min: float = 4e-9
     tau_fraction: float = 1.0
     gap_fraction: float = 0.25
-    mean_free_path: float = 0.0
+    mean_free_path: float = 6.8e-8
 
     def validate(self) -> None:
         _check_choice("inlet", self.inlet, INLETS)
@@ -308,7 +310,7 @@ INLET_ONLY = {
     "V_sub": ("cavity",), "c_air": ("cavity",),
     "P_lung": ("pressure",), "R_sub": ("pressure",), "L_sub": ("pressure",),
     "g_min": ("cavity", "pressure"), "tau_fraction": ("cavity", "pressure"),
-    "mean_free_path": ("cavity", "pressure"),
+    "mean_free_path": ("cavity", "pressure"), "gap_fraction": ("cavity", "pressure"),
     "g_closure": ("flow",), "closed_static_pressure": ("flow",),
 }
 

@@ -184,8 +184,18 @@ def _orbit_at(prob, br, folds, value: float):
     if upper:
         near = min(upper, key=lambda o: abs(o.value - value))
         if abs(near.value / value - 1) < 0.05:
+            # march along the upper branch in steps of at most 0.5 %: one shot from an orbit just
+            # beyond the fold may land on the lower (unstable) branch, whose amplitude lies below
+            # the fold's
+            a_fold = folds[0]["amplitude"] if folds and not br.corner else -math.inf
+            n = max(1, math.ceil(abs(value / near.value - 1) / 0.005))
+            orb = near
             try:
-                return shoot(prob, near.y0, near.period, value)
+                for k in range(1, n + 1):
+                    orb = shoot(prob, orb.y0, orb.period, near.value + (value - near.value) * k / n)
+                    if orb.measures["amplitude"] < a_fold:
+                        raise OrbitError("left the upper branch")
+                return orb
             except OrbitError:
                 pass
     return orbit_from_run(prob, value)

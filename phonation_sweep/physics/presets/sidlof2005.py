@@ -120,9 +120,11 @@ ORIGINS = {
     "L_sub": "seed: none (0)",
     "R_supra": "seed: none (0; p = 0 at the separation point, eq. 7)",
     "L_supra": "seed: none (0)",
-    "g_min": "numerics: closure gap of the airway inlets, chosen by the convergence study in docs/verification.md "
-             "(for the impact stress it acts as a model parameter: docs/airways.md, closure)",
-    "tau_fraction": "numerics: sub-step bound of the airway inlets (docs/verification.md)",
+    "g_min": "numerics: closure gap of the airway inlets (4 nm), chosen by the convergence study of "
+             "docs/airways.md (closure): with the slip-corrected loss every measure converges as g_min -> 0",
+    "tau_fraction": "numerics: where tau_fraction x tau < dt the airway inlets take the stiff step (docs/airways.md, stiffness)",
     "gap_fraction": "numerics: gap advance per stiff step of the airway inlets (docs/airways.md, stiffness)",
-    "mean_free_path": "seed: none (0, the continuum Poiseuille loss; the slip correction is optional, docs/airways.md)",
+    "mean_free_path": "physics: mean free path of air at 20 C and 1 atm, 6.8e-8 m (Maxwell first-order slip "
+                      "of the Poiseuille loss near closure; not in the seed, which has no airway inlets; "
+                      "0 gives the continuum loss, docs/airways.md)",
 }
