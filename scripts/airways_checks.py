@@ -90,7 +90,8 @@ def stiffness():
     w = lambda s="": print(s, file=out)   # noqa: E731
     w(s[0])
     w()
-    w(f"Sub-step fraction `tau_fraction` at dt = {dt * 1e6:g} µs, g_min = {p.airways.g_min * 1e6:g} µm (preset `{PRESET}`, generated):")
+    w(f"`tau_fraction` (where `tau_fraction`·τ < dt the stiff step is taken) at dt = {dt * 1e6:g} µs, "
+      f"g_min = {p.airways.g_min * 1e9:g} nm, mean_free_path = {p.airways.mean_free_path:g} m (preset `{PRESET}`, generated):")
     w()
     w("| case | tau_fraction | status | F0 [Hz] | peak impact stress [Pa] |")
     w("|---|---|---|---|---|")

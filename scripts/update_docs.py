@@ -239,9 +239,10 @@ def block_readme_closure():
             f"  {ga * 1e3:g} → {gb * 1e3:g} mm; `docs/verification.md`).  The linear threshold does not depend on it.  This flow\n"
             "  inlet is the singular limit V_sub → 0 of a subglottal cavity; the airway inlets (`--set inlet=cavity`\n"
             "  with `V_sub`, or `--set inlet=pressure` with `--P-lung`, and a supraglottal `R_supra`, `L_supra`)\n"
-            "  make the inlet flow a state: their closure converges in time step at a fixed closing gap `g_min`, and\n"
-            "  F0, maximum gap, mean flow and SPL hardly depend on `g_min`; the impact stress does, through the\n"
-            "  viscous squeeze film between the closing folds (`docs/airways.md`).")
+            "  make the inlet flow a state, and their closure converges: in time step and in the closing gap\n"
+            "  `g_min` → 0, because the viscous loss carries the slip correction of rarefied air near closure\n"
+            "  (`mean_free_path`; without it the squeeze film between the closing folds has no limit,\n"
+            "  `docs/airways.md`).")
 
 
 # --- docs/reconstruction.md --------------------------------------------------------------------

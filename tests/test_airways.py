@@ -328,13 +328,14 @@ def test_study_nonlinear_runs_driven_by_the_lung_pressure():
 def test_closure_switch_converges_and_the_viscous_squeeze_film_does_not(preset):
     """The diagnosis of docs/airways.md (closure): with the inviscid flow the closure switch at
     g_min converges at first order (the peak-stress increments halve with g_min); with the
-    Poiseuille loss the squeeze film's impulse ~ g_min^-1/2 makes them grow instead."""
+    continuum Poiseuille loss the squeeze film's impulse ~ g_min^-1/2 makes them grow instead."""
     from phonation_sweep.analysis.measures import vibration_measures
 
     def stresses(viscous):
         out = []
         for g in (4e-6, 2e-6, 1e-6):
-            p = preset.with_overrides({**CAVITY, "viscous": viscous, "g_min": g, "dt": 5e-6})
+            p = preset.with_overrides({**CAVITY, "viscous": viscous, "g_min": g, "dt": 5e-6,
+                                       "mean_free_path": 0.0})   # the continuum loss
             m = vibration_measures(simulate(p, 2.8, 0.4))
             assert m["settled"]
             out.append(m["peak_impact_stress"])
@@ -343,3 +344,29 @@ def test_closure_switch_converges_and_the_viscous_squeeze_film_does_not(preset):
 
     assert 0.3 < stresses("none") < 0.75
     assert stresses("poiseuille") > 1.0
+
+
+@pytest.mark.slow
+def test_closure_converges_with_the_slip_corrected_loss(preset):
+    """The issue's closure criterion for the pressure inlet with an inertive tract (gentle impacts,
+    the hardest case): with the default slip-corrected loss, halving g_min from its default and
+    halving dt each change F0, the peak impact stress, the maximum gap, the mean flow and SPL by
+    less than 0.5 %, and the stress increments shrink (first order: about halve) with g_min."""
+    from phonation_sweep.analysis.measures import vibration_measures
+
+    base = preset.with_overrides({"inlet": "pressure", "L_supra": 680.0})
+    g0, dt0 = base.airways.g_min, base.numerics.dt
+    assert base.airways.mean_free_path > 0
+
+    def measures(**over):
+        ds = simulate(base.with_overrides(over), None, 0.5, P_lung=2300.0)   # about 1.1 x its threshold
+        m = vibration_measures(ds)
+        assert m["settled"] and ds.attrs["n_impacts"] > 0
+        max_gap = float(ds.gap.values[ds.time.values >= ds.time.values[-1] - 0.2].max())
+        return np.array([m["F0"], m["peak_impact_stress"], max_gap, m["mean_flow"], m["SPL"]])
+
+    ref = measures()
+    for other in (measures(g_min=g0 / 2), measures(dt=dt0 / 2)):
+        assert np.all(np.abs(other / ref - 1) < 5e-3), other / ref - 1
+    s4, s2, s1 = (measures(g_min=g0 * k)[1] for k in (4, 2, 1))
+    assert abs(s1 - s2) < 0.75 * abs(s2 - s4)
