@@ -4,9 +4,11 @@ the normal form and a settled run, the smooth fold with its multiplier through +
 width and the ramp-rate dependence of the down-ramp offset).  Then the second, caveated example:
 the flow inlet of ``sidlof2005_fscale`` (corner at the closure gap, period doubling, ramps, the
 closure-gap dependence of the fold).  Prints Markdown.
-Run: .venv/bin/python scripts/bifurcation_report.py [cavity|flow]  (several minutes)."""
+Run: .venv/bin/python scripts/bifurcation_report.py [cavity|flow] [--write]  (several minutes; --write
+rewrites the blocks bifurcation_cavity / bifurcation_flow of docs/bifurcation.md)."""
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -236,12 +238,23 @@ def flow():
               f"{tq.U0_crit - f:.4f} |")
 
 
-def main(which=("cavity", "flow")):
+def main(which=("cavity", "flow"), write=False):
+    import io
+    from contextlib import redirect_stdout
+
+    blocks = {}
     for w in which:
-        print(f"<!-- scripts/bifurcation_report.py: {w} -->\n")
-        {"cavity": cavity, "flow": flow}[w]()
-        print()
+        buf = io.StringIO()
+        with redirect_stdout(buf):
+            {"cavity": cavity, "flow": flow}[w]()
+        blocks[f"bifurcation_{w}"] = buf.getvalue().strip() + "\n"
+        print(f"<!-- scripts/bifurcation_report.py: {w} -->\n\n{blocks[f'bifurcation_{w}']}")
+    if write:   # the blocks <!-- begin:bifurcation_cavity/flow --> of docs/bifurcation.md
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        from airways_tables import write_blocks
+        write_blocks(blocks)
 
 
 if __name__ == "__main__":
-    main(tuple(sys.argv[1:]) or ("cavity", "flow"))
+    args = [a for a in sys.argv[1:] if a != "--write"]
+    main(tuple(args) or ("cavity", "flow"), write="--write" in sys.argv[1:])
