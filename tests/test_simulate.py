@@ -164,3 +164,29 @@ def test_samples_stay_on_the_uniform_grid_when_dt_does_not_divide_the_segments(p
     t = ds.time.values
     np.testing.assert_allclose(np.diff(t)[:-1], 3e-5, rtol=1e-9)
     assert t[-1] == pytest.approx(0.16, abs=1e-15)
+
+
+@pytest.mark.parametrize("overrides,drive,every", [({}, 2.8, 1),
+                                                    ({"inlet": "cavity", "V_sub": 5e-5}, 2.8, 3),
+                                                    ({"inlet": "pressure", "L_supra": 680}, 2400.0, 1)])
+def test_in_loop_diagnostics_equal_a_fresh_evaluation_of_each_sample(preset, overrides, drive, every):
+    """integrate_sampled takes each sample's diagnostics from the next step's first stage: they must be
+    bit for bit those of a separate evaluation at the stored (t, y, phase), through the impacts, the
+    closures and (airway inlets) the stiff steps near closure, for sparse output too."""
+    from phonation_sweep.physics.geometry import throat
+    from phonation_sweep.solvers.simulate import diagnostics, integrate_sampled
+
+    model = Model.from_params(preset.with_overrides(overrides))
+    p, geo = model.params, model.geometry
+    gc = p.numerics.g_closure if model.inlet == "flow" else p.airways.g_min
+    y = np.zeros(model.n_state)
+    ps2, ps1 = model.static_psub_coef
+    args = (0.0, model.flow_factor, ps2, ps1)
+    r = integrate_sampled(y, np.zeros(2), 1 if throat(0.0, 0.0, geo.coef)[0] > gc else 0, 0.0, 0.12,
+                          p.numerics.dt, 0, drive, *args, gc, p.numerics.event_tol, every, 2.0, 20 * geo.H0,
+                          model.kernel_args(), geo.x.size, p.numerics.near_closure_substeps,
+                          p.airways.tau_fraction, p.airways.gap_fraction)
+    ts, ys, ph, n_out, ev_k, n_ev, status, dg = r[0], r[1], r[3], r[4], r[6], r[7], r[11], r[13]
+    assert status == 0 and np.sum(ev_k[:n_ev] == 1) >= 3          # impacts happened
+    fresh = diagnostics(ts[:n_out], ys[:n_out], ph[:n_out], drive, *args, model.kernel_args(), geo.x.size)
+    assert np.array_equal(dg[:n_out], fresh)

@@ -37,44 +37,18 @@ import xarray as xr
 from numba import njit
 
 from .. import __version__
-from ..physics.flow import R_G, R_OPEN, R_PSUB0, R_PSUBA, R_QFS, R_QMIN, R_XFS, R_XMIN
 from ..physics.geometry import GC_L1, basis_integral, throat
-from ..physics.model import (D_FH, D_PFS, D_PSUB, D_QDOT, D_SIZE, D_STRESS, D_TAU, Model,
-                             aero_generalized_force, evaluate)
+from ..physics.model import D_SIZE, D_TAU, Model, evaluate
 from ..io.output import cf_attributes, params_attrs
 from ..physics.params import ModelParams, ParameterError, check_range
+from .rk4_step import _rk4
+from .sample_diagnostics import _diag_row, diagnostics  # noqa: F401 (diagnostics: re-exported)
 from .stiff_step import _power, prepare, w_step
 
 STATUS_NAMES = {0: "ok", 2: "blew_up"}
 EV_IMPACT, EV_RELEASE, EV_CLOSE, EV_OPEN = 1, 2, 3, 4
 #: largest number of stored samples of one run (about 5 GB of output at 30 variables)
 MAX_SAMPLES = 2e7
-
-
-@njit(cache=True)
-def _rk4(y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1, k2, k3, k4, tmp, out, dw):
-    """One RK4 step of size h; ``dw`` receives the step's aerodynamic work and damping loss [J]
-    integrated with the same weights."""
-    B = m[7]
-    n = y.shape[0]
-    evaluate(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1)
-    pa1, pd1 = _power(y, k1, res, B)
-    for i in range(n):
-        tmp[i] = y[i] + 0.5 * h * k1[i]
-    evaluate(tmp, t + 0.5 * h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k2)
-    pa2, pd2 = _power(tmp, k2, res, B)
-    for i in range(n):
-        tmp[i] = y[i] + 0.5 * h * k2[i]
-    evaluate(tmp, t + 0.5 * h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k3)
-    pa3, pd3 = _power(tmp, k3, res, B)
-    for i in range(n):
-        tmp[i] = y[i] + h * k3[i]
-    evaluate(tmp, t + h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k4)
-    pa4, pd4 = _power(tmp, k4, res, B)
-    for i in range(n):
-        out[i] = y[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    dw[0] = h / 6.0 * (pa1 + 2.0 * pa2 + 2.0 * pa3 + pa4)
-    dw[1] = h / 6.0 * (pd1 + 2.0 * pd2 + 2.0 * pd3 + pd4)
 
 
 @njit(cache=True)
@@ -104,6 +78,16 @@ def _events(g_old, g_new, gc, phase):
 @njit(cache=True)
 def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc, event_tol, out_every,
               V1_max, V2_max, m, n_grid, n_sub, tau_fraction=0.5, gap_fraction=0.0):
+    """Integrate from t0 to t1 (RK4, events); see the module docstring and :func:`integrate_sampled`
+    (the same run; this returns its first 13 values, without the per-sample diagnostics)."""
+    r = integrate_sampled(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc, event_tol,
+                          out_every, V1_max, V2_max, m, n_grid, n_sub, tau_fraction, gap_fraction)
+    return r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10], r[11], r[12]
+
+
+@njit(cache=True)
+def integrate_sampled(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc, event_tol, out_every,
+                      V1_max, V2_max, m, n_grid, n_sub, tau_fraction=0.5, gap_fraction=0.0):
     """Integrate from t0 to t1 (RK4, events); see the module docstring.
 
     The state length is y0's (``Model.n_state``).  Airway inlets: where ``tau_fraction`` tau is
@@ -112,9 +96,12 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
     ``tau_fraction`` tau instead.
 
     ``w0`` holds the accumulated aerodynamic work and damping loss [J] at t0.
-    Returns (ts, ys, ws, phases, n_out, ev_t, ev_kind, n_ev, y, w, phase, status, n_step) where status is
-    0 (reached t1) or 2 (blew up); ``n_step0`` is the global index of the first step (output is
-    stored when the global step index is a multiple of ``out_every``, and at t1).
+    Returns (ts, ys, ws, phases, n_out, ev_t, ev_kind, n_ev, y, w, phase, status, n_step, diag) where
+    status is 0 (reached t1) or 2 (blew up); ``n_step0`` is the global index of the first step (output
+    is stored when the global step index is a multiple of ``out_every``, and at t1).  ``diag`` holds
+    the :func:`diagnostics` columns of each stored sample (NaN for a non-finite state), taken from the
+    next step's first rate evaluation, which is at the sample's (t, y, phase): the same numbers as a
+    separate evaluation, without its cost.
     """
     n_steps = int(math.ceil((t1 - t0) / dt - 1e-9))
     max_out = n_steps // out_every + 3
@@ -123,6 +110,8 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
     ys = np.empty((max_out, ns))
     ws = np.empty((max_out, 2))
     phases = np.empty(max_out, dtype=np.int8)
+    dg = np.full((max_out, 14), np.nan)
+    pending = -1      # index of a stored sample whose diagnostics are still to be taken
     max_ev = 4 * n_steps + 16
     ev_t = np.empty(max_ev)
     ev_kind = np.empty(max_ev, dtype=np.int8)
@@ -138,6 +127,7 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
     ytry = np.empty(ns)
     dw = np.empty(2)
     dwtry = np.empty(2)
+    p1 = np.empty(2)
     # the stiff step's work arrays
     J = np.zeros((ns, ns))
     W = np.zeros((ns, ns))
@@ -162,6 +152,7 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
         ws[0, :] = w
         phases[0] = phase
         n_out = 1
+        pending = 0
     for s in range(n_steps):
         t_target = t0 + (s + 1) * dt
         if s == n_steps - 1 or t_target > t1:
@@ -175,11 +166,25 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
                 if t_target - (t + h) < 1e-9 * dt:
                     h = t_target - t
             stiff = False
+            k1_ready = False
+            if pending >= 0:
+                # the first stage at a stored sample's state gives its diagnostics
+                evaluate(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1)
+                p1[0], p1[1] = _power(y, k1, res, m[7])
+                _diag_row(res, k1, y, t, U0a, U0rate, QF, dg[pending])
+                pending = -1
+                k1_ready = True
             if ns > 4 and phase == 1:
                 # airway inlets: the relaxation time of Q_in vanishes at closure (tau from the last
                 # stage of the previous step, which ends where this one starts)
-                tau = tau_est if tau_est > 0.0 else _tau(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf,
-                                                         pbuf, k1)
+                if tau_est > 0.0:
+                    tau = tau_est
+                elif k1_ready:
+                    tau = res[D_TAU]
+                else:
+                    tau = _tau(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1)
+                    p1[0], p1[1] = _power(y, k1, res, m[7])
+                    k1_ready = True
                 if tau_fraction * tau < h and gap_fraction > 0.0:
                     # a Rosenbrock-W step, the gap advancing by at most gap_fraction of itself
                     # (dg/dt = -phi(x_min) . V'), so that its Jacobian stays representative
@@ -195,11 +200,15 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
                     if t_target - (t + h) < 1e-9 * dt:
                         h = t_target - t
             if stiff:
-                prepare(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, tmp, k1, p0)
+                if k1_ready:
+                    f0[:] = k1
+                    p0[:] = p1
+                prepare(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, tmp, k1, p0, k1_ready)
                 w_step(y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, p0, W, piv, K, tmp,
                        k1, ynew, dw)
             else:
-                _rk4(y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1, k2, k3, k4, tmp, ynew, dw)
+                _rk4(y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1, k2, k3, k4, tmp, ynew, dw,
+                     p1, k1_ready)
             tau_est = res[D_TAU] if (ns > 4 and phase == 1) else -1.0
             g_new = throat(ynew[0], ynew[1], c)[0]
             ev = _events(g_old, g_new, gc, phase)
@@ -216,8 +225,9 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
                     w_step(y, t, mid, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, p0, W, piv, K,
                            tmp, k1, ytry, dwtry)
                 else:
+                    # the first stage at (t, y) is the step's: k1 and p1 are unchanged
                     _rk4(y, t, mid, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1, k2, k3, k4, tmp,
-                         ytry, dwtry)
+                         ytry, dwtry, p1, True)
                 e = _events(g_old, throat(ytry[0], ytry[1], c)[0], gc, phase)
                 if e != 0:
                     hi = mid
@@ -257,47 +267,21 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
             ys[n_out, :] = y
             ws[n_out, :] = w
             phases[n_out] = phase
+            pending = n_out
             n_out += 1
         if bad:
             status = 2
             break
-    return ts, ys, ws, phases, n_out, ev_t, ev_kind, n_ev, y, w, phase, status, n_step
-
-
-@njit(cache=True)
-def diagnostics(ts, ys, phases, U0a, U0rate, QF, ps2, ps1, m, n_grid):
-    """Per-sample derived quantities: (n, 14) columns g, x_min, x_FS, P_sub, Q_min, open,
-    F_aero1, F_aero2, contact force, stress, Q_in, Q_FS, p_FS, Q_in'."""
-    n = ts.shape[0]
-    out = np.empty((n, 14))
-    res = np.zeros(D_SIZE)
-    Hbuf = np.empty(n_grid)
-    pbuf = np.empty((4, n_grid))
-    dy = np.empty(ys.shape[1])
-    for i in range(n):
-        evaluate(ys[i], ts[i], U0a, U0rate, QF, ps2, ps1, phases[i], m, res, Hbuf, pbuf, dy)
-        if ys.shape[1] == 4:
-            psub = res[R_PSUB0] + res[R_PSUBA] * dy[2] + res[R_PSUBA + 1] * dy[3]
-        else:
-            psub = res[D_PSUB]
-        out[i, 0] = res[R_G]
-        out[i, 1] = res[R_XMIN]
-        out[i, 2] = res[R_XFS]
-        out[i, 3] = psub
-        out[i, 4] = res[R_QMIN] if res[R_OPEN] > 0 else 0.0
-        out[i, 5] = res[R_OPEN]
-        out[i, 6], out[i, 7] = aero_generalized_force(res, dy)   # added-mass part included
-        out[i, 8] = res[D_FH]
-        out[i, 9] = res[D_STRESS]
-        is_open = res[R_OPEN] > 0
-        if ys.shape[1] == 4:
-            out[i, 10] = (U0a + U0rate * ts[i]) * QF if is_open else 0.0
-        else:
-            out[i, 10] = ys[i, 4] if is_open else res[D_QDOT]
-        out[i, 11] = res[R_QFS] if is_open else 0.0
-        out[i, 12] = res[D_PFS]
-        out[i, 13] = res[D_QDOT] if is_open else 0.0
-    return out
+    if pending >= 0:
+        # the last sample (t1 or a blow-up): no step of this call starts there
+        finite = True
+        for i in range(ns):
+            if not np.isfinite(y[i]):
+                finite = False
+        if finite:
+            evaluate(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1)
+            _diag_row(res, k1, y, t, U0a, U0rate, QF, dg[pending])
+    return ts, ys, ws, phases, n_out, ev_t, ev_kind, n_ev, y, w, phase, status, n_step, dg
 
 
 def simulate(params: ModelParams | Model, U0: float | None, duration: float, *, U0_end: float | None = None,
@@ -409,11 +393,12 @@ def simulate(params: ModelParams | Model, U0: float | None, duration: float, *, 
         t1 = min(duration, t + seg)
         if duration - t1 < 1e-12 * duration:
             t1 = duration
-        (ts, ys, ws, ph, n_out, ev_t, ev_k, n_ev, y, w, phase, status, n_step) = integrate(
+        (ts, ys, ws, ph, n_out, ev_t, ev_k, n_ev, y, w, phase, status, n_step, dg) = integrate_sampled(
             y, w, phase, t, t1, dt, n_step, drive, U0_rate, model.flow_factor, ps2, ps1, gc, p.numerics.event_tol,
             int(output_every), V1_max, V2_max, margs, n_grid, p.numerics.near_closure_substeps,
             p.airways.tau_fraction, p.airways.gap_fraction)
-        chunks.append((ts[:n_out].copy(), ys[:n_out].copy(), ph[:n_out].copy(), ws[:n_out].copy()))
+        chunks.append((ts[:n_out].copy(), ys[:n_out].copy(), ph[:n_out].copy(), ws[:n_out].copy(),
+                       dg[:n_out].copy()))
         events.append((ev_t[:n_ev].copy(), ev_k[:n_ev].copy()))
         t = t1
         if prog is not None:
@@ -426,10 +411,7 @@ def simulate(params: ModelParams | Model, U0: float | None, duration: float, *, 
     work = np.concatenate([c[3] for c in chunks])
     ev_t = np.concatenate([e[0] for e in events])
     ev_k = np.concatenate([e[1] for e in events])
-    ok = np.all(np.isfinite(ys), axis=1)
-    diag = np.full((len(ts), 14), np.nan)
-    if ok.any():
-        diag[ok] = diagnostics(ts[ok], ys[ok], ph[ok], drive, U0_rate, model.flow_factor, ps2, ps1, margs, n_grid)
+    diag = np.concatenate([c[4] for c in chunks])     # NaN where the state is not finite
     return _dataset(model, ts, ys, ph, diag, work, ev_t, ev_k, drive, U0_rate, STATUS_NAMES[status], message,
                     initial if y0 is None else "given", time_wall=_time.perf_counter() - wall0,
                     duration=duration, drive_name=drive_name)

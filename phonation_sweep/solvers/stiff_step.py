@@ -53,11 +53,13 @@ def _power(y, dy, res, B):
 
 
 @njit(cache=True)
-def prepare(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, ytmp, ftmp, p0):
-    """The rate f0 = f(y), the powers p0 (aero, damping) at y and the forward-difference Jacobian J."""
+def prepare(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, ytmp, ftmp, p0, f0_ready=False):
+    """The rate f0 = f(y), the powers p0 (aero, damping) at y and the forward-difference Jacobian J
+    (with ``f0_ready`` f0 and p0 are given: the caller's evaluation at y, not repeated)."""
     n = y.shape[0]
-    evaluate(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0)
-    p0[0], p0[1] = _power(y, f0, res, m[7])
+    if not f0_ready:
+        evaluate(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0)
+        p0[0], p0[1] = _power(y, f0, res, m[7])
     for j in range(n):
         for i in range(n):
             ytmp[i] = y[i]

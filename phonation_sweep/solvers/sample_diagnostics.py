@@ -1,0 +1,55 @@
+"""Per-sample diagnostics of a run: gap, flows, pressures and loads from one rate evaluation.
+
+``simulate.integrate_sampled`` takes them from the first stage of the step that starts at a stored
+sample; :func:`diagnostics` evaluates them afresh for given samples (the same numbers).
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..physics.flow import R_G, R_OPEN, R_PSUB0, R_PSUBA, R_QFS, R_QMIN, R_XFS, R_XMIN
+from ..physics.model import D_FH, D_PFS, D_PSUB, D_QDOT, D_SIZE, D_STRESS, aero_generalized_force, evaluate
+
+
+@njit(cache=True)
+def _diag_row(res, dy, y, t, U0a, U0rate, QF, out):
+    """The :func:`diagnostics` columns of one sample into ``out`` from ``evaluate``'s ``res`` and rate
+    ``dy`` at (t, y)."""
+    if y.shape[0] == 4:
+        psub = res[R_PSUB0] + res[R_PSUBA] * dy[2] + res[R_PSUBA + 1] * dy[3]
+    else:
+        psub = res[D_PSUB]
+    out[0] = res[R_G]
+    out[1] = res[R_XMIN]
+    out[2] = res[R_XFS]
+    out[3] = psub
+    out[4] = res[R_QMIN] if res[R_OPEN] > 0 else 0.0
+    out[5] = res[R_OPEN]
+    out[6], out[7] = aero_generalized_force(res, dy)   # added-mass part included
+    out[8] = res[D_FH]
+    out[9] = res[D_STRESS]
+    is_open = res[R_OPEN] > 0
+    if y.shape[0] == 4:
+        out[10] = (U0a + U0rate * t) * QF if is_open else 0.0
+    else:
+        out[10] = y[4] if is_open else res[D_QDOT]
+    out[11] = res[R_QFS] if is_open else 0.0
+    out[12] = res[D_PFS]
+    out[13] = res[D_QDOT] if is_open else 0.0
+
+
+@njit(cache=True)
+def diagnostics(ts, ys, phases, U0a, U0rate, QF, ps2, ps1, m, n_grid):
+    """Per-sample derived quantities: (n, 14) columns g, x_min, x_FS, P_sub, Q_min, open,
+    F_aero1, F_aero2, contact force, stress, Q_in, Q_FS, p_FS, Q_in'."""
+    n = ts.shape[0]
+    out = np.empty((n, 14))
+    res = np.zeros(D_SIZE)
+    Hbuf = np.empty(n_grid)
+    pbuf = np.empty((4, n_grid))
+    dy = np.empty(ys.shape[1])
+    for i in range(n):
+        evaluate(ys[i], ts[i], U0a, U0rate, QF, ps2, ps1, phases[i], m, res, Hbuf, pbuf, dy)
+        _diag_row(res, dy, ys[i], ts[i], U0a, U0rate, QF, out[i])
+    return out
