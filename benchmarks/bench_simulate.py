@@ -52,8 +52,10 @@ def main():
     # on a shared machine the wall time includes waiting for a core; the process's CPU time is the
     # cost on one core (the solver is single-threaded).  Best of REPEAT interleaved runs of each inlet
     # (the first pair is the one above), and the former scheme (RK4 sub-steps of the relaxation time,
-    # gap_fraction = 0) for comparison
-    old = Model.from_params(p.with_overrides({"inlet": "cavity", "V_sub": 5e-5, "gap_fraction": 0.0}))
+    # gap_fraction = 0) for comparison, at the former closure defaults (g_min = 2 um, continuum loss):
+    # at today's g_min = 4 nm its sub-steps blow up
+    old = Model.from_params(p.with_overrides({"inlet": "cavity", "V_sub": 5e-5, "gap_fraction": 0.0,
+                                              "g_min": 2e-6, "mean_free_path": 0.0}))
     simulate(old, 2.8, 0.01)
     best = {"flow": cpu, "cavity": cpu_c, "cavity, RK4 sub-steps": np.inf}
     runs = {"flow": model, "cavity": cav, "cavity, RK4 sub-steps": old}
@@ -62,11 +64,14 @@ def main():
             if k == 0 and name != "cavity, RK4 sub-steps":
                 continue
             c0 = time.process_time()
-            simulate(m, 2.8, T)
+            ds = simulate(m, 2.8, T)
+            if ds.attrs["status"] != "ok":
+                raise SystemExit(f"{name}: status {ds.attrs['status']} ({ds.attrs['message']}): no timing")
             best[name] = min(best[name], time.process_time() - c0)
     cf, cc, co = best["flow"], best["cavity"], best["cavity, RK4 sub-steps"]
     print(f"CPU time of this process (best of {REPEAT}) for {T:.2f} s simulated: flow inlet {cf:.3f} s, cavity {cc:.3f} s "
           f"-> cavity {T / cc:.2f} simulated s per CPU s (ratio cavity / flow {cc / cf:.2f}x); former RK4 sub-steps "
+          f"at the former g_min = 2 um, continuum loss "
           f"{co:.3f} s ({T / co:.2f} per CPU s, {co / cc:.2f}x the cost)")
     print(f"target >= 1 s of phonation per second of one core (cavity): {'met' if cc <= T else 'NOT met'}; "
           f">= 1.5 s: {'met' if 1.5 * cc <= T else 'NOT met'}")
