@@ -25,8 +25,7 @@ import xarray as xr
 
 #: (units, long_name) of the per-point threshold variables
 THRESHOLD_VARS = {
-    "U0_crit": ("m/s", "critical reference flow velocity U0 (phonation threshold): the inlet flow per unit "
-                       "depth of the half channel / the rest half-height at U0_reference"),
+    "U0_crit": ("m/s", "critical reference flow velocity (U0 at U0_reference; phonation threshold)"),
     "f_crit": ("Hz", "frequency of the critical mode at threshold"),
     "P_sub_crit": ("Pa", "subglottal pressure at threshold"),
 }
@@ -173,11 +172,10 @@ def variable_attrs(study) -> dict[str, dict[str, Any]]:
                            "long_name": ("lung pressure over its threshold value" if nl.relative
                                          else "lung pressure of the nonlinear run") if by_pressure
                            else "reference flow velocity U0 over its threshold value" if nl.relative
-                           else "reference flow velocity U0 of the nonlinear run (the inlet flow per unit "
-                                "depth of the half channel / the rest half-height at U0_reference)"}
+                           else "reference flow velocity of the nonlinear run (U0 at U0_reference)"}
         units, long_names = measure_units() or {}, _measure_long_names()
-        floats["U0_run"] = {"units": "m/s", "long_name": "reference flow velocity U0 of the nonlinear run (the "
-                            "inlet flow per unit depth of the half channel / the rest half-height at U0_reference)"
+        floats["U0_run"] = {"units": "m/s", "long_name": "reference flow velocity of the nonlinear run (U0 at "
+                            "U0_reference)"
                             + (" (time mean over its settled cycles)" if by_pressure else "")}
         for m in nl.measures:
             floats[m] = {"units": units.get(m) or "1", "long_name": long_names.get(m, f"vibration measure {m}")}
