@@ -124,7 +124,7 @@ ORIGINS = {
              "docs/airways.md (closure): with the slip-corrected loss every measure converges as g_min -> 0",
     "tau_fraction": "numerics: where tau_fraction x tau < dt the airway inlets take the stiff step (docs/airways.md, stiffness)",
     "gap_fraction": "numerics: gap advance per stiff step of the airway inlets (docs/airways.md, stiffness)",
-    "mean_free_path": "physics: mean free path of air at 20 C and 1 atm, 6.8e-8 m (Maxwell first-order slip "
+    "mean_free_path": "reconstructed: mean free path of air at 20 C and 1 atm, 6.8e-8 m (physics: Maxwell first-order slip "
                       "of the Poiseuille loss near closure; not in the seed, which has no airway inlets; "
                       "0 gives the continuum loss, docs/airways.md)",
 }
