@@ -111,25 +111,17 @@ def test_energy_balance_with_flow_damping_and_impacts(model):
     """E = T + spring energy + Hertz energy (2/5 kH delta^5/2) changes by the work of the
     aerodynamic forces minus the damping loss, both integrated by the solver with the RK4
     weights through every closure, opening, impact and release event."""
+    from phonation_sweep.analysis.energy import fold_energy_balance
+
     ds = simulate(model, 2.8, 0.08)
-    st = model.structure
-    V = np.stack([ds.V1.values, ds.V2.values])
     Vd = np.stack([ds.V1_dot.values, ds.V2_dot.values])
-    delta = np.maximum(-ds.gap.values, 0.0)
-    E = (0.5 * np.einsum("it,ij,jt->t", Vd, st.M, Vd) + 0.5 * np.einsum("it,ij,jt->t", V, st.K, V)
-         + 0.4 * model.params.contact.kH * delta**2.5)
-    balance = E - E[0] - (ds.work_aero.values - ds.work_damping.values)
+    err, dissipated = fold_energy_balance(model, ds)
     assert ds.attrs["n_impacts"] >= 3
-    assert ds.work_aero.values[-1] > 0 and ds.work_damping.values[-1] > 0
-    err = np.max(np.abs(balance))
-    assert err < 2e-4 * ds.work_damping.values[-1]
+    assert ds.work_aero.values[-1] > 0 and dissipated > 0
+    assert err < 2e-4 * dissipated
     # the mismatch is the RK4 error: fourth order in dt (docs: 8.4e-8 J -> 4.8e-9 J)
-    fine = simulate(Model.from_params(model.params.with_overrides({"dt": 1e-5})), 2.8, 0.08)
-    Vf = np.stack([fine.V1.values, fine.V2.values])
-    Vdf = np.stack([fine.V1_dot.values, fine.V2_dot.values])
-    Ef = (0.5 * np.einsum("it,ij,jt->t", Vdf, st.M, Vdf) + 0.5 * np.einsum("it,ij,jt->t", Vf, st.K, Vf)
-          + 0.4 * model.params.contact.kH * np.maximum(-fine.gap.values, 0.0) ** 2.5)
-    err_fine = np.max(np.abs(Ef - Ef[0] - (fine.work_aero.values - fine.work_damping.values)))
+    fine_model = Model.from_params(model.params.with_overrides({"dt": 1e-5}))
+    err_fine, _ = fold_energy_balance(fine_model, simulate(fine_model, 2.8, 0.08))
     assert err / err_fine > 8
     # and the eq. (9) forces in the output are the ones doing that work (sampled, so roughly)
     l = model.params.geometry.l
