@@ -263,7 +263,7 @@ def convergence():
     specs = (("cavity", p.with_overrides({"inlet": "cavity", "V_sub": 5e-5}), 2.8, 0.4,
               "cavity inlet, V_sub = 50 cm^3, U0 = 2.8 m/s, 0.4 s runs"),
              ("pressure", p.with_overrides({"inlet": "pressure", "L_supra": 680.0}), P_case, 0.6,
-              f"pressure inlet, L_supra = 680 kg/m^4, P_lung = {P_case:.0f} Pa = {P_LUNG_FACTOR:g} x P_lung_crit "
+              f"pressure inlet, L_supra = 680 kg/m^4, P_lung = {P_case:.2f} Pa = {P_LUNG_FACTOR:g} x P_lung_crit "
               f"({P_crit:.0f} Pa), 0.6 s runs"))
     out = io.StringIO()
     w = lambda s="": print(s, file=out)   # noqa: E731
@@ -283,7 +283,11 @@ def convergence():
                       "mean_free_path = 0",
                    [(base.with_overrides({"g_min": g, "dt": DT_FIXED, "mean_free_path": 0.0}), drive)
                     for g in G_LEVELS_CONTINUUM], T)
-        summ[name] = (title, a, b, c, d)
+        lam = base.airways.mean_free_path
+        e = _table(w, f"(e) the rarefaction model at the default g_min and dt: mean_free_path = λ/2, λ, 2λ "
+                      f"(λ = {lam:g} m)",
+                   [(base.with_overrides({"mean_free_path": f * lam}), drive) for f in (0.5, 1.0, 2.0)], T)
+        summ[name] = (title, a, b, c, d, e)
     return {"airways_convergence": out.getvalue(), "airways_convergence_summary": _conv_summary(summ)}
 
 
@@ -295,7 +299,7 @@ def _conv_summary(summ):
     s = []
     um = lambda g: f"{g * 1e6:g} µm"   # noqa: E731
     nm = lambda g: f"{g * 1e9:g} nm"   # noqa: E731
-    for name, (title, a, b, c, d) in summ.items():
+    for name, (title, a, b, c, d, e) in summ.items():
         worst_a = max(MEASURES, key=lambda n: abs(a[1][-1, MEASURES.index(n)]))
         met_a = all(abs(a[1][-1, k]) < 0.5 for k in range(5))
         met_b = all(abs(b[1][-1, k]) < 0.5 for k in range(5))
@@ -322,6 +326,11 @@ def _conv_summary(summ):
                  f"{um(G_LEVELS_CONTINUUM[-1])}: stress increments "
                  f"{', '.join(f'{v:+.3f}' for v in std)} %, ratios {', '.join(f'{r:.2f}' for r in rd)}; "
                  f"last halving {_last(d[1])}.")
+        se = e[0][:, 1]
+        s.append(f"  Rarefaction model (mean_free_path λ/2, λ, 2λ at the default g_min): peak impact stress "
+                 f"{se[0]:.1f}, {se[1]:.1f}, {se[2]:.1f} Pa ({100 * (se[0] / se[1] - 1):+.1f} %, "
+                 f"{100 * (se[2] / se[1] - 1):+.1f} %); the largest change of F0, max gap, mean flow and SPL "
+                 f"{max(abs(100 * (e[0][k, j] / e[0][1, j] - 1)) for k in (0, 2) for j in (0, 2, 3, 4)):.3f} %.")
     return "\n".join(s) + "\n"
 
 
@@ -331,10 +340,15 @@ def checks():
     p = get_preset(PRESET)
     flow = find_threshold(p, criticality="none")
     tiny = find_threshold(p.with_overrides({"inlet": "cavity", "V_sub": 1e-9}), criticality="none")
+    tiny0 = find_threshold(p.with_overrides({"inlet": "cavity", "V_sub": 1e-9, "mean_free_path": 0.0}),
+                           criticality="none")
     lim = (f"**Limits** (preset `{PRESET}`, generated).  V_sub = 10⁻⁹ m³: the cavity's threshold "
            f"U0_crit = {tiny.U0_crit:.6f} m/s against the flow inlet's {flow.U0_crit:.6f} m/s (relative "
            f"difference {abs(tiny.U0_crit / flow.U0_crit - 1):.1e}), f_crit {tiny.f_crit:.4f} against "
-           f"{flow.f_crit:.4f} Hz (test: 0.5 %).  V_sub = 1 m³: the oscillatory eigenvalues equal the "
+           f"{flow.f_crit:.4f} Hz (test: 0.5 %).  The difference is the slip correction of the airway "
+           f"inlets' loss (the flow inlet keeps the seed's continuum loss): with mean_free_path = 0 the cavity "
+           f"gives {tiny0.U0_crit:.6f} m/s (relative difference {abs(tiny0.U0_crit / flow.U0_crit - 1):.1e}).  "
+           f"V_sub = 1 m³: the oscillatory eigenvalues equal the "
            "pressure inlet's (without L_sub) at the same P_sub (test: 10⁻⁴); the cavity adds one slow real "
            "eigenvalue.\n")
     out = io.StringIO()

@@ -62,7 +62,7 @@ def cavity():
     th = find_threshold(model)
     aw = params.airways
     print(f"Preset `{params.name}` with `inlet = cavity` (V_sub = {aw.V_sub * 1e6:g} cm^3, the preset's "
-          f"default; closure gap g_min = {aw.g_min * 1e3:g} mm; state of {model.n_state}): threshold module "
+          f"default; closure gap g_min = {aw.g_min * 1e9:g} nm, mean_free_path = {aw.mean_free_path:g} m; state of {model.n_state}): threshold module "
           f"U0_crit = {th.U0_crit:.5f} m/s, f_crit = {th.f_crit:.3f} Hz, first Lyapunov coefficient "
           f"{th.lyapunov:+.3g} ({th.criticality}); gap = {params.geometry.gap * 1e3:g} mm, "
           f"dt = {params.numerics.dt:g} s.\n")
@@ -87,7 +87,7 @@ def cavity():
     print(f"Fold of cycles (U0_offset): U0 = {f['value']:.5f} m/s from the tangent (parabola through three "
           f"orbits), {U_mu:.5f} m/s where the multiplier nearest +1 crosses +1 (linear between the orbits at "
           f"{Uk[0]:.5f} and {Uk[1]:.5f} m/s, multipliers {mu[0]:.4f} and {mu[1]:.4f}); g_min there "
-          f"{f['g_min'] * 1e3:.4f} mm > g_min = {aw.g_min * 1e3:g} mm: the fold is smooth and comes before "
+          f"{f['g_min'] * 1e3:.4f} mm > g_min = {aw.g_min * 1e9:g} nm: the fold is smooth and comes before "
           f"the orbit closes or touches.  Hysteresis width U0_crit - U0_offset = {th.U0_crit - f['value']:.4f} m/s "
           f"({(1 - f['value'] / th.U0_crit) * 100:.2f} % of U0_crit).\n")
     print("| orbit | U0 [m/s] | stable | nontrivial multipliers (largest modulus first) |")

@@ -111,8 +111,8 @@ def _branch(attrs):
 
 
 @pytest.mark.parametrize("attrs, title, closure", [
-    ({"param_inlet": "cavity", "param_V_sub": 5e-5, "param_g_min": 2e-6},
-     ["inlet = cavity", "V_sub = 50 cm³", "g_min = 0.002 mm"], "closure gap g_min"),
+    ({"param_inlet": "cavity", "param_V_sub": 5e-5, "param_g_min": 4e-9},
+     ["inlet = cavity", "V_sub = 50 cm³", "g_min = 4 nm"], "closure gap g_min"),
     ({"param_inlet": "pressure", "param_L_supra": 680.0, "param_R_supra": 0.0, "param_g_min": 2e-6},
      ["inlet = pressure", "L_supra = 680 kg/m⁴"], "closure gap g_min"),
     ({"param_inlet": "flow", "param_g_closure": 2e-5}, ["inlet = flow", "g_closure = 0.02 mm"], "g_closure"),

@@ -19,13 +19,13 @@ MARKERS = {"hopf": ("o", "tab:green", "Hopf point"), "fold": ("s", "tab:red", "f
 
 #: the inlet's own parameters shown in the title: (name, SI unit, shown unit, factor)
 INLET_PARAMS = {"flow": (("g_closure", "mm", 1e3),),
-                "cavity": (("V_sub", "cm³", 1e6), ("g_min", "mm", 1e3)),
+                "cavity": (("V_sub", "cm³", 1e6), ("g_min", "nm", 1e9)),
                 "pressure": (("R_sub", "Pa s/m³", 1.0), ("L_sub", "kg/m⁴", 1.0), ("R_supra", "Pa s/m³", 1.0),
-                             ("L_supra", "kg/m⁴", 1.0), ("g_min", "mm", 1e3))}
+                             ("L_supra", "kg/m⁴", 1.0), ("g_min", "nm", 1e9))}
 
 
 def inlet_description(attrs) -> str:
-    """``inlet = cavity, V_sub = 50 cm³, g_min = 0.002 mm`` from a branch file's ``param_*``
+    """``inlet = cavity, V_sub = 50 cm³, g_min = 4 nm`` from a branch file's ``param_*``
     attributes (the pressure inlet's resistances and inertances only where they are not 0)."""
     inlet = str(attrs.get("param_inlet", "flow"))
     parts = [f"inlet = {inlet}"]
