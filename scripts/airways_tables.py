@@ -291,6 +291,13 @@ def convergence():
     return {"airways_convergence": out.getvalue(), "airways_convergence_summary": _conv_summary(summ)}
 
 
+def _stress_increments(table) -> str:
+    """'-1.4, -0.75 %, ratios 0.53' of the peak-stress increments per halving of a _table result."""
+    st = table[1][:, 1]
+    ratios = np.abs(st[1:] / st[:-1])
+    return f"{', '.join(f'{v:+.3f}' for v in st)} %, ratios {', '.join(f'{r:.2f}' for r in ratios)}"
+
+
 def _last(inc):
     return ", ".join(f"{name} {abs(inc[-1, k]):.3f} %" for k, name in enumerate(MEASURES))
 
@@ -308,24 +315,13 @@ def _conv_summary(summ):
                  f"; largest {worst_a}).  g_min halved at dt = {DT_FIXED * 1e6:g} µs, last halving "
                  f"({nm(G_LEVELS[-2])} → {nm(G_LEVELS[-1])}): {_last(b[1])} "
                  f"({'all five below 0.5 %' if met_b else 'NOT all of the five below 0.5 %'}).")
-        st = b[1][:, 1]
-        ratios = np.abs(st[1:] / st[:-1])
         s.append(f"  Peak impact stress increments per halving of g_min {nm(G_LEVELS[0])} → {nm(G_LEVELS[-1])}: "
-                 f"{', '.join(f'{v:+.3f}' for v in st)} %, ratios {', '.join(f'{r:.2f}' for r in ratios)} "
+                 f"{_stress_increments(b)} "
                  "(convergence needs < 1; 0.5 for a first-order error, √2 ≈ 1.41 for an impulse ∝ g_min^(−1/2)).")
-        if c is not None:
-            stc = c[1][:, 1]
-            rc = np.abs(stc[1:] / stc[:-1])
-            s.append(f"  Inviscid flow (viscous = none), g_min {um(G_LEVELS_CONTINUUM[0])} → "
-                     f"{um(G_LEVELS_CONTINUUM[-1])}: stress increments "
-                     f"{', '.join(f'{v:+.3f}' for v in stc)} %, ratios {', '.join(f'{r:.2f}' for r in rc)}; "
-                     f"last halving {_last(c[1])}.")
-        std = d[1][:, 1]
-        rd = np.abs(std[1:] / std[:-1])
-        s.append(f"  Continuum (no-slip) loss, mean_free_path = 0, g_min {um(G_LEVELS_CONTINUUM[0])} → "
-                 f"{um(G_LEVELS_CONTINUUM[-1])}: stress increments "
-                 f"{', '.join(f'{v:+.3f}' for v in std)} %, ratios {', '.join(f'{r:.2f}' for r in rd)}; "
-                 f"last halving {_last(d[1])}.")
+        for label, tab in (("Inviscid flow (viscous = none)", c), ("Continuum (no-slip) loss, mean_free_path = 0", d)):
+            if tab is not None:
+                s.append(f"  {label}, g_min {um(G_LEVELS_CONTINUUM[0])} → {um(G_LEVELS_CONTINUUM[-1])}: stress "
+                         f"increments {_stress_increments(tab)}; last halving {_last(tab[1])}.")
         se = e[0][:, 1]
         s.append(f"  Rarefaction model (mean_free_path λ/2, λ, 2λ at the default g_min): peak impact stress "
                  f"{se[0]:.1f}, {se[1]:.1f}, {se[2]:.1f} Pa ({100 * (se[0] / se[1] - 1):+.1f} %, "

@@ -22,7 +22,7 @@ from phonation_sweep.solvers.simulate import simulate
 from phonation_sweep.solvers.threshold import find_threshold
 
 
-def _special_table(br, unit="m/s"):
+def _special_table(br, unit="m/s", mult_fmt=".4g"):
     print(f"| special point | U0 [{unit}] | F0 [Hz] | amplitude [mm] | g_min [mm] | note |")
     print("|---|---|---|---|---|---|")
     for p in br.special:
@@ -30,7 +30,7 @@ def _special_table(br, unit="m/s"):
         if p["kind"] == "fold":
             note.append("smooth" if p["smooth"] else "corner (non-smooth fold)")
             note.append("nearest-1 multipliers either side: " +
-                        ", ".join(f"{m.real:.4g}" for m in p["multipliers_nearest_one"]))
+                        ", ".join(f"{m.real:{mult_fmt}}" for m in p["multipliers_nearest_one"]))
         if p.get("near_corner"):
             note.append("near the corner: unreliable")
         print(f"| {p['kind']} | {p['value']:.4f} | {p['F0']:.2f} | {p['amplitude'] * 1e3:.4f} | "
@@ -155,18 +155,7 @@ def flow():
     wall = time.perf_counter() - t0
     print(f"Branch: {len(br.orbits)} orbits in {wall:.1f} s wall (2 shared cores under load); "
           f"stopped: {br.message}.\n")
-    print("| special point | U0 [m/s] | F0 [Hz] | amplitude [mm] | g_min [mm] | note |")
-    print("|---|---|---|---|---|---|")
-    for p in br.special:
-        note = []
-        if p["kind"] == "fold":
-            note.append("smooth" if p["smooth"] else "corner (non-smooth fold)")
-            note.append("nearest-1 multipliers either side: " +
-                        ", ".join(f"{m.real:.3g}" for m in p["multipliers_nearest_one"]))
-        if p.get("near_corner"):
-            note.append("near the corner: unreliable")
-        print(f"| {p['kind']} | {p['value']:.4f} | {p['F0']:.2f} | {p['amplitude'] * 1e3:.4f} | "
-              f"{p['g_min'] * 1e3:.4f} | {'; '.join(note)} |")
+    _special_table(br, mult_fmt=".3g")
     _start_and_normal_form(br, th, params)
     near = min(br.orbits, key=lambda x: abs(x.value - 2.8))
     o = shoot(prob, near.y0, near.period, 2.8)
