@@ -173,14 +173,15 @@ def bifurcation_point(model, spec: BifurcationSpec, threshold=None) -> dict[str,
 
 
 def _orbit_at(prob, br, folds, value: float):
-    """The orbit at the drive ``value``: shot from the nearest orbit of the branch beyond its
-    smooth fold (or of a branch without fold) if the branch reaches within 5 % of it, else from a
-    settled run."""
+    """The orbit at the drive ``value``: shot from the nearest orbit (stable, where there are) of
+    the branch beyond its smooth fold (or of a branch without fold) if the branch reaches within
+    5 % of it, else from a settled run."""
     from ..solvers.orbits import OrbitError, orbit_from_run, shoot
 
     rising = all(b.value > a.value for a, b in zip(br.orbits, br.orbits[1:]))   # never turned
     upper = br.orbits[folds[0]["index"] + 1:] if folds and not br.corner else \
         (br.orbits[1:] if rising and not br.corner else [])
+    upper = [o for o in upper if o.stable] or upper   # where orbits coexist, the one a run would find
     if upper:
         near = min(upper, key=lambda o: abs(o.value - value))
         if abs(near.value / value - 1) < 0.05:
