@@ -40,6 +40,7 @@ from .. import __version__
 from ..physics.geometry import GC_L1, basis_integral, throat
 from ..physics.model import D_SIZE, D_TAU, Model, evaluate
 from ..io.output import cf_attributes, params_attrs
+from ..io.progress import WarmRate
 from ..physics.params import ModelParams, ParameterError, check_range
 from .rk4_step import _rk4
 from .sample_diagnostics import _diag_row, diagnostics  # noqa: F401 (diagnostics: re-exported)
@@ -429,19 +430,16 @@ class _Progress:
     ``estimating``."""
 
     def __init__(self, duration: float, wall0: float):
-        self.duration, self.last, self.warm = duration, wall0, None
+        self.duration, self.last, self.rate = duration, wall0, WarmRate(duration)
 
     def update(self, t: float) -> None:
         now = _time.perf_counter()
-        if self.warm is None:
-            self.warm = (t, now)          # end of the warm-up segment: timing starts here
+        est = self.rate.update(now, t)
         if now - self.last < PROGRESS_INTERVAL or t >= self.duration:
             return
         self.last = now
-        t_w, wall_w = self.warm
-        if t > t_w and now > wall_w:
-            rate = (t - t_w) / (now - wall_w)
-            tail = f"{rate:.3g}x real time, {(self.duration - t) / rate:.0f} s left"
+        if est is not None:
+            tail = f"{est[0]:.3g}x real time, {est[1]:.0f} s left"
         else:
             tail = "estimating the time left (the first segment includes the numba compilation)"
         print(f"  simulated {t:.3f} of {self.duration:.3f} s, {tail}", file=sys.stderr, flush=True)

@@ -29,6 +29,7 @@ import numpy as np
 import xarray as xr
 
 from ..io.interrupts import caused_by_interrupt
+from ..io.progress import WarmRate
 from .cube import CRITICALITY_VARS, THRESHOLD_VARS, Layout, build_cube, encode_flag  # noqa: F401
 from ..physics.params import ParameterError
 from .store import CheckpointStore, ChunkResult
@@ -217,7 +218,7 @@ class Progress:
                  enabled: bool = True, clock=time.monotonic):
         self.name, self.total, self.done, self.interval = name, total, done, interval
         self.enabled, self.clock = enabled, clock
-        self.warm: tuple[float, int] | None = None      # (time, points done) after the first chunk
+        self.rate = WarmRate(total)
         self.t0 = self.last = clock()
         self.stream = stream if stream is not None else sys.stderr
         if done:
@@ -226,17 +227,15 @@ class Progress:
     def update(self, n: int) -> None:
         self.done += n
         now = self.clock()
-        first = self.warm is None
-        if first:
-            self.warm = (now, self.done)
+        first = self.rate.warm is None
+        est = self.rate.update(now, self.done)
         if first or now - self.last >= self.interval or self.done >= self.total:
             self.last = now
             head = f"{self.done}/{self.total} points ({100 * self.done / self.total:.0f}%), "
-            new, dt = self.done - self.warm[1], now - self.warm[0]
             if self.done >= self.total:
                 speed = f"{_fmt_time(0)} left"
-            elif new > 0 and dt > 0:
-                speed = f"{new / dt:.2g} points/s, {_fmt_time((self.total - self.done) * dt / new)} left"
+            elif est is not None:
+                speed = f"{est[0]:.2g} points/s, {_fmt_time(est[1])} left"
             else:
                 speed = "estimating the time left (the first chunk includes start-up and compilation)"
             self._print(f"{head}{speed}, {_fmt_time(now - self.t0)} elapsed")

@@ -1,0 +1,23 @@
+"""Time left of long work, timed after its first unit (which also pays for start-up and compilation)."""
+from __future__ import annotations
+
+
+class WarmRate:
+    """Rate of progress towards ``total`` measured from the first :meth:`update` on: the first
+    unit of work (a simulated segment, a chunk of grid points) includes worker start-up and the
+    numba compilation or cache load, so timing it would make the first estimates pessimistic."""
+
+    def __init__(self, total: float):
+        self.total = total
+        self.warm: tuple[float, float] | None = None     # (clock, done) after the first unit
+
+    def update(self, now: float, done: float) -> tuple[float, float] | None:
+        """(rate per second, seconds left) at clock ``now`` with ``done`` of ``total`` done, or
+        None while no work after the first unit has been timed yet."""
+        if self.warm is None:
+            self.warm = (now, done)
+            return None
+        new, dt = done - self.warm[1], now - self.warm[0]
+        if new > 0 and dt > 0:
+            return new / dt, (self.total - done) * dt / new
+        return None
