@@ -14,14 +14,19 @@ from phonation_sweep.solvers.simulate import simulate
 REPEAT = 3
 
 
+def _timed(model, T):
+    """(run of T s at U0 = 2.8 m/s, its wall time [s], its CPU time [s])."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    ds = simulate(model, 2.8, T)
+    return ds, time.perf_counter() - t0, time.process_time() - c0
+
+
 def main():
     p = get_preset("sidlof2005")
     model = Model.from_params(p)
     simulate(model, 2.8, 0.01)                      # compile / load the cache
     T = 1.0
-    t0, c0 = time.perf_counter(), time.process_time()
-    ds = simulate(model, 2.8, T)
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    ds, wall, cpu = _timed(model, T)
     print(f"compiled solver: {T:.2f} s simulated in {wall:.3f} s wall -> {T / wall:.2f} simulated s per wall s "
           f"({ds.attrs['n_impacts']} impacts, status {ds.attrs['status']}, dt = {p.numerics.dt:g} s, "
           f"{model.geometry.x.size} grid nodes)")
@@ -42,9 +47,7 @@ def main():
     # ratio against the flow inlet above, in the same process
     cav = Model.from_params(p.with_overrides({"inlet": "cavity", "V_sub": 5e-5}))
     simulate(cav, 2.8, 0.01)
-    t0, c0 = time.perf_counter(), time.process_time()
-    dc = simulate(cav, 2.8, T)
-    wall_c, cpu_c = time.perf_counter() - t0, time.process_time() - c0
+    dc, wall_c, cpu_c = _timed(cav, T)
     print(f"cavity inlet: {T:.2f} s simulated in {wall_c:.3f} s wall -> {T / wall_c:.2f} simulated s per wall s "
           f"({dc.attrs['n_impacts']} impacts, status {dc.attrs['status']}, g_min = {cav.params.airways.g_min:g} m); "
           f"cost relative to the flow inlet: {wall_c / wall:.2f}x")
@@ -63,11 +66,10 @@ def main():
         for name, m in runs.items():
             if k == 0 and name != "cavity, RK4 sub-steps":
                 continue
-            c0 = time.process_time()
-            ds = simulate(m, 2.8, T)
+            ds, _, c = _timed(m, T)
             if ds.attrs["status"] != "ok":
                 raise SystemExit(f"{name}: status {ds.attrs['status']} ({ds.attrs['message']}): no timing")
-            best[name] = min(best[name], time.process_time() - c0)
+            best[name] = min(best[name], c)
     cf, cc, co = best["flow"], best["cavity"], best["cavity, RK4 sub-steps"]
     print(f"CPU time of this process (best of {REPEAT}) for {T:.2f} s simulated: flow inlet {cf:.3f} s, cavity {cc:.3f} s "
           f"-> cavity {T / cc:.2f} simulated s per CPU s (ratio cavity / flow {cc / cf:.2f}x); former RK4 sub-steps "

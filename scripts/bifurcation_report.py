@@ -22,6 +22,13 @@ from phonation_sweep.solvers.simulate import simulate
 from phonation_sweep.solvers.threshold import find_threshold
 
 
+def _timed_branch(prob, th):
+    """The branch from the Hopf point over U0 in [0.3, 3] m/s and its wall time [s]."""
+    t0 = time.perf_counter()
+    br = bifurcation_branch(prob, th, 0.3, 3.0)
+    return br, time.perf_counter() - t0
+
+
 def _special_table(br, unit="m/s", mult_fmt=".4g"):
     print(f"| special point | U0 [{unit}] | F0 [Hz] | amplitude [mm] | g_min [mm] | note |")
     print("|---|---|---|---|---|---|")
@@ -66,9 +73,7 @@ def cavity():
           f"U0_crit = {th.U0_crit:.5f} m/s, f_crit = {th.f_crit:.3f} Hz, first Lyapunov coefficient "
           f"{th.lyapunov:+.3g} ({th.criticality}); gap = {params.geometry.gap * 1e3:g} mm, "
           f"dt = {params.numerics.dt:g} s.\n")
-    t0 = time.perf_counter()
-    br = bifurcation_branch(prob, th, 0.3, 3.0)
-    wall = time.perf_counter() - t0
+    br, wall = _timed_branch(prob, th)
     print(f"Branch `bifurcation_branch(..., 0.3, 3.0)`: {len(br.orbits)} orbits in {wall:.1f} s wall "
           f"(2 shared cores under load); stopped: {br.message}.\n")
     _special_table(br)
@@ -150,9 +155,7 @@ def flow():
           f"first Lyapunov coefficient {th.lyapunov:+.3g} ({th.criticality}); "
           f"g_closure = {params.numerics.g_closure * 1e3:g} mm, gap = {params.geometry.gap * 1e3:g} mm, "
           f"dt = {params.numerics.dt:g} s.\n")
-    t0 = time.perf_counter()
-    br = bifurcation_branch(prob, th, 0.3, 3.0)
-    wall = time.perf_counter() - t0
+    br, wall = _timed_branch(prob, th)
     print(f"Branch: {len(br.orbits)} orbits in {wall:.1f} s wall (2 shared cores under load); "
           f"stopped: {br.message}.\n")
     _special_table(br, mult_fmt=".3g")
