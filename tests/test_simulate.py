@@ -162,11 +162,11 @@ def test_samples_stay_on_the_uniform_grid_when_dt_does_not_divide_the_segments(p
                                                     ({"inlet": "cavity", "V_sub": 5e-5}, 2.8, 3),
                                                     ({"inlet": "pressure", "L_supra": 680}, 2400.0, 1)])
 def test_in_loop_diagnostics_equal_a_fresh_evaluation_of_each_sample(preset, overrides, drive, every):
-    """integrate_sampled takes each sample's diagnostics from the next step's first stage: they must be
+    """integrate takes each sample's diagnostics from the next step's first stage: they must be
     bit for bit those of a separate evaluation at the stored (t, y, phase), through the impacts, the
     closures and (airway inlets) the stiff steps near closure, for sparse output too."""
     from phonation_sweep.physics.geometry import throat
-    from phonation_sweep.solvers.simulate import diagnostics, integrate_sampled
+    from phonation_sweep.solvers.simulate import diagnostics, integrate
 
     model = Model.from_params(preset.with_overrides(overrides))
     p, geo = model.params, model.geometry
@@ -174,7 +174,7 @@ def test_in_loop_diagnostics_equal_a_fresh_evaluation_of_each_sample(preset, ove
     y = np.zeros(model.n_state)
     ps2, ps1 = model.static_psub_coef
     args = (0.0, model.flow_factor, ps2, ps1)
-    r = integrate_sampled(y, np.zeros(2), 1 if throat(0.0, 0.0, geo.coef)[0] > gc else 0, 0.0, 0.12,
+    r = integrate(y, np.zeros(2), 1 if throat(0.0, 0.0, geo.coef)[0] > gc else 0, 0.0, 0.12,
                           p.numerics.dt, 0, drive, *args, gc, p.numerics.event_tol, every, 2.0, 20 * geo.H0,
                           model.kernel_args(), geo.x.size, p.numerics.near_closure_substeps,
                           p.airways.tau_fraction, p.airways.gap_fraction)

@@ -38,7 +38,7 @@ import numpy as np
 from ..physics.geometry import throat
 from ..physics.model import Model
 from ..physics.params import ParameterError
-from .simulate import EV_IMPACT, diagnostics, integrate
+from .simulate import EV_IMPACT, integrate
 
 #: index of the lift velocity V2' in the state vector (the Poincare section is V2' = 0, upward)
 I_SECTION = 3
@@ -127,8 +127,9 @@ class OrbitProblem:
     def flow(self, y0, T: float, value: float, samples: bool = False):
         """Integrate from state ``y0`` at t = 0 over ``T`` seconds at parameter ``value``.
 
-        Returns (y(T), status, n_impacts) or, with ``samples``, (ts, ys, phases, status, n_impacts).
-        status 0 ok, 2 blew up.
+        Returns (y(T), status, n_impacts) or, with ``samples``, (ts, ys, phases, diag, status,
+        n_impacts), ``diag`` the per-sample ``simulate.diagnostics`` columns the integrator took from
+        its own rate evaluations.  status 0 ok, 2 blew up.
         """
         model, U0 = self.at(value)
         p = model.params
@@ -140,13 +141,13 @@ class OrbitProblem:
         n_steps = int(np.ceil(T / num.dt))
         every = 1 if samples else n_steps + 1
         ps2, ps1 = model.static_psub_coef
-        (ts, ys, ws, ph, n_out, ev_t, ev_k, n_ev, y, w, phase, status, n_step) = integrate(
+        (ts, ys, ws, ph, n_out, ev_t, ev_k, n_ev, y, w, phase, status, n_step, dg) = integrate(
             y0.copy(), np.zeros(2), phase, 0.0, float(T), num.dt, 0, U0, 0.0, model.flow_factor, ps2, ps1,
             gc, EVENT_TOL, every, 2.0, 20 * geo.H0, model.kernel_args(), geo.x.shape[0],
             num.near_closure_substeps, p.airways.tau_fraction, p.airways.gap_fraction)
         n_imp = int(np.sum(ev_k[:n_ev] == EV_IMPACT))
         if samples:
-            return ts[:n_out], ys[:n_out], ph[:n_out], int(status), n_imp
+            return ts[:n_out], ys[:n_out], ph[:n_out], dg[:n_out], int(status), n_imp
         return y.copy(), int(status), n_imp
 
 
@@ -245,11 +246,7 @@ def measures(prob: OrbitProblem, y0, T, value) -> dict:
     ``measures.vibration_measures``) [m], peak contact stress [Pa] and force [N], peak throat flow
     Q_max [m2/s] and impacts over one period (samples every dt, extremes refined by a parabola
     through the three samples around them)."""
-    model, U0 = prob.at(value)
-    ts, ys, ph, st, n_imp = prob.flow(y0, T, value, samples=True)
-    ps2, ps1 = model.static_psub_coef
-    d = diagnostics(ts, ys, ph, U0, 0.0, model.flow_factor, ps2, ps1, model.kernel_args(),
-                    model.geometry.x.shape[0])
+    ts, ys, ph, d, st, n_imp = prob.flow(y0, T, value, samples=True)
     g = d[:, 0]
     return {"g_min": -_peak(-g), "g_max": _peak(g), "amplitude": 0.5 * (_peak(g) + _peak(-g)),
             "peak_stress": _peak(d[:, 9]), "peak_contact_force": _peak(d[:, 8]),
@@ -358,7 +355,7 @@ def orbit_from_run(prob: OrbitProblem, value: float, settle: float = 0.3, y_star
             if y is None:
                 raise OrbitError(f"no static equilibrium at {prob.param} = {value:.6g} to start the run from")
             y[1] += 0.2 * model.params.geometry.gap   # a large lift: onto the large orbit of a subcritical branch
-        ts, ys, _, st, _ = prob.flow(y, settle, value, samples=True)
+        ts, ys, _, _, st, _ = prob.flow(y, settle, value, samples=True)
         if st != 0:
             raise OrbitError(f"the settling run at {prob.param} = {value:.6g} blew up")
         g = np.array([throat(a, b, model.geometry.coef)[0] for a, b in ys[:, :2]])

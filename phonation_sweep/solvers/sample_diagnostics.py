@@ -1,6 +1,6 @@
 """Per-sample diagnostics of a run: gap, flows, pressures and loads from one rate evaluation.
 
-``simulate.integrate_sampled`` takes them from the first stage of the step that starts at a stored
+``simulate.integrate`` takes them from the first stage of the step that starts at a stored
 sample; :func:`diagnostics` evaluates them afresh for given samples (the same numbers).
 """
 from __future__ import annotations

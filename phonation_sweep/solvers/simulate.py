@@ -79,16 +79,6 @@ def _events(g_old, g_new, gc, phase):
 @njit(cache=True)
 def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc, event_tol, out_every,
               V1_max, V2_max, m, n_grid, n_sub, tau_fraction=0.5, gap_fraction=0.0):
-    """Integrate from t0 to t1 (RK4, events); see the module docstring and :func:`integrate_sampled`
-    (the same run; this returns its first 13 values, without the per-sample diagnostics)."""
-    r = integrate_sampled(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc, event_tol,
-                          out_every, V1_max, V2_max, m, n_grid, n_sub, tau_fraction, gap_fraction)
-    return r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9], r[10], r[11], r[12]
-
-
-@njit(cache=True)
-def integrate_sampled(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc, event_tol, out_every,
-                      V1_max, V2_max, m, n_grid, n_sub, tau_fraction=0.5, gap_fraction=0.0):
     """Integrate from t0 to t1 (RK4, events); see the module docstring.
 
     The state length is y0's (``Model.n_state``).  Airway inlets: where ``tau_fraction`` tau is
@@ -394,7 +384,7 @@ def simulate(params: ModelParams | Model, U0: float | None, duration: float, *, 
         t1 = min(duration, t + seg)
         if duration - t1 < 1e-12 * duration:
             t1 = duration
-        (ts, ys, ws, ph, n_out, ev_t, ev_k, n_ev, y, w, phase, status, n_step, dg) = integrate_sampled(
+        (ts, ys, ws, ph, n_out, ev_t, ev_k, n_ev, y, w, phase, status, n_step, dg) = integrate(
             y, w, phase, t, t1, dt, n_step, drive, U0_rate, model.flow_factor, ps2, ps1, gc, p.numerics.event_tol,
             int(output_every), V1_max, V2_max, margs, n_grid, p.numerics.near_closure_substeps,
             p.airways.tau_fraction, p.airways.gap_fraction)
