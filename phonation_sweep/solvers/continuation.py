@@ -123,13 +123,22 @@ def correct(prob: OrbitProblem, u_pred, tau, S, tol=1e-8, max_iter=6, J0=None):
             return make_orbit(prob, y, T, p, it, r, M, f, dp), it
         J = np.column_stack([(M - np.eye(n))[:, _free(n)], f, dp])
         A = np.vstack([(J / sc[:, None]) * S[None, :], tau])
-        try:
-            du = np.linalg.solve(A, -np.r_[r / sc, c])
-        except np.linalg.LinAlgError:
+        du = _limited_step(A, np.r_[r / sc, c])
+        if du is None:
             return None, "singular corrector"
-        big = np.max(np.abs(du))
-        u = u + (du if big < 0.5 else du * 0.5 / big)
+        u = u + du
     return None, f"no convergence in {max_iter} iterations"
+
+
+def _limited_step(A, F):
+    """The corrector's step -A^-1 F in scaled unknowns, limited to 0.5 in its largest component
+    (None for a singular A)."""
+    try:
+        du = np.linalg.solve(A, -F)
+    except np.linalg.LinAlgError:
+        return None
+    big = np.max(np.abs(du))
+    return du if big < 0.5 else du * 0.5 / big
 
 
 #: iterations of the quasi-Newton corrector before it falls back to Newton
@@ -169,13 +178,9 @@ def broyden_correct(prob: OrbitProblem, u_pred, tau, S, J0, tol=1e-8):
         if F_old is not None:       # Broyden's update of the shooting rows (the last row is exact)
             dF = F - F_old
             A[:-1] += np.outer(dF[:-1] - A[:-1] @ du, du) / np.dot(du, du)
-        try:
-            du = np.linalg.solve(A, -F)
-        except np.linalg.LinAlgError:
+        du = _limited_step(A, F)
+        if du is None:
             return None, "singular corrector"
-        big = np.max(np.abs(du))
-        if big >= 0.5:
-            du = du * 0.5 / big
         u = u + du
         F_old = F
     return None, f"no convergence in {BROYDEN_ITER} quasi-Newton iterations"
