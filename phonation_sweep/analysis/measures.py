@@ -188,7 +188,8 @@ def vibration_measures(ds: xr.Dataset, *, n_settle: int = 5, rtol: float = 0.01,
     if isinstance(bandwidth, str):
         if bandwidth != "auto":
             raise ValueError(f"bandwidth = {bandwidth!r} is not allowed: must be a number [Hz], None or 'auto'")
-        bandwidth = None if str(ds.attrs.get("param_inlet", "flow")) in ("cavity", "pressure") else 5000.0
+        from .sound import auto_bandwidth
+        bandwidth = auto_bandwidth(ds)
     _check_options(n_settle=n_settle, rtol=rtol, max_multiplicity=max_multiplicity,
                    min_amplitude=min_amplitude, hysteresis=hysteresis, distance=distance)
     check_variables(ds, REQUIRED_VARIABLES)

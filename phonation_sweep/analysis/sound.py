@@ -36,6 +36,13 @@ P_REF = 20e-6
 DEFAULT_BANDWIDTH = 5000.0
 
 
+def auto_bandwidth(ds: xr.Dataset) -> float | None:
+    """The flow band limit [Hz] of ``bandwidth="auto"`` (``measures.vibration_measures`` and the
+    figures): None (the raw flow) for the cavity and pressure inlets, whose flow falls to zero
+    smoothly at closure, ``DEFAULT_BANDWIDTH`` for the flow inlet, whose flow stops with a step."""
+    return None if str(ds.attrs.get("param_inlet", "flow")) in ("cavity", "pressure") else DEFAULT_BANDWIDTH
+
+
 def sound_note(ds: xr.Dataset) -> str | None:
     """A one-line label for the sound of a run whose radiation is dominated by the closure switch
     (inlet = flow and the glottis closes: the flow stops and restarts with a step), else None."""

@@ -6,6 +6,7 @@ import json
 import os
 import numpy as np
 
+from ..physics.families import is_family
 from ..physics.params import ModelParams, check_inlet_applies
 
 
@@ -77,7 +78,7 @@ def resolve_params(args) -> ModelParams:
 
     sets = parse_sets(args.set)
     base = get_preset(args.preset)
-    if getattr(base, "family", "sidlof2005") != "sidlof2005":    # a model family: its own names
+    if is_family(base):    # a model family: its own names
         command = getattr(getattr(args, "func", None), "__name__", "")[5:]
         if command in SEED_ONLY_COMMANDS:
             raise UsageError(f"{command} is available for the seed's model only: preset {args.preset} is of the "
@@ -159,7 +160,7 @@ def check_sensitivity_names(params, names, option: str) -> None:
     list, or only parameters that do not act with this model (its inlet, its family)."""
     if names is None or names == "all":
         return
-    if getattr(params, "family", "sidlof2005") != "sidlof2005":
+    if is_family(params):
         from ..solvers.family_sensitivity import family_names as resolve
     else:
         from ..solvers.sensitivity_common import resolve_names as resolve
@@ -168,7 +169,7 @@ def check_sensitivity_names(params, names, option: str) -> None:
         raise UsageError(f"{option}={names!r} gives no parameter names: give NAME,... "
                          f"or all")
     if not resolve(params, given):
-        where = (f"the {params.airways.inlet} inlet" if getattr(params, "family", "sidlof2005") == "sidlof2005"
+        where = (f"the {params.airways.inlet} inlet" if not is_family(params)
                  else f"the {params.family} family")
         raise UsageError(f"{option} {names}: none of these parameters acts with {where}, so there is "
                          f"nothing to differentiate")

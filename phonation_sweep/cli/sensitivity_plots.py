@@ -2,6 +2,7 @@
 ``plot screening`` (Morris / Sobol bars) and ``plot map CUBE --var dominant_parameter``."""
 from __future__ import annotations
 
+from ..physics.families import is_family
 from .common import UsageError, check_out_path
 
 
@@ -33,7 +34,7 @@ def _cmd_plot_sensitivities(args) -> int:
         if res.status == "ok" and res.kind in ("flutter", "divergence"):    # a threshold whose derivatives failed
             raise UsageError(f"the {res.kind} threshold at this point has no sensitivities: {res.message}")
         raise UsageError(f"no threshold at this point ({res.status}: {res.message}): nothing to differentiate")
-    if getattr(params, "family", "sidlof2005") != "sidlof2005":
+    if is_family(params):
         title = f"{params.name} ({params.family}): P_sub_crit = {res.P_sub_crit:.4g} Pa ({res.kind})"
     else:
         title = f"{params.name}, {params.airways.inlet} inlet: U0_crit = {res.U0_crit:.4g} m/s ({res.kind})"
@@ -84,11 +85,13 @@ def plot_dominant(args) -> int:
     from pathlib import Path
 
     from ..figures.sensitivity_plots import write_dominant_map
-    from ..io.output import open_netcdf
-    if not Path(args.cube).is_file():
+    from ..sweeps.sweep import is_zarr_result
+    from ..sweeps.verify import open_verified   # checked against its checksums, netCDF or .zarr
+    if not Path(args.cube).exists():
         raise UsageError(f"cube {args.cube!r} does not exist (write it with 'phonation-sweep sweep')")
-    with open_netcdf(args.cube, "cube file") as ds:
-        refuse_indices_file(args.cube, ds, "plot map")
+    if not is_zarr_result(args.cube):   # an indices file is netCDF: refused before the checksum check
+        refuse_indices_file(args.cube, None, "plot map")
+    with open_verified(args.cube, "cube file") as ds:
         axes = [d for d in ds["U0_crit"].dims if ds.sizes[d] > 1] if "U0_crit" in ds else []
         from ..sweeps.sensitivity_columns import sensitivity_variables
         if not sensitivity_variables(list(ds.data_vars)):

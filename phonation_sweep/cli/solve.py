@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import numpy as np
 
+from ..physics.families import SEED_FAMILY, family_of, is_family
 from ..physics.params import U0_MEANING
 from .common import (UsageError, _jsonable, add_model_args, check_out_path, compile_note, print_json,
                      resolve_params)
@@ -38,12 +39,12 @@ def _cmd_simulate(args) -> int:
         raise UsageError(f"--out {args.out!r} is a directory: give a file name such as {args.out.rstrip('/')}/sim.nc")
     check_out_path(args.out)
     params = resolve_params(args)
-    family = getattr(params, "family", "sidlof2005")
-    if family != "sidlof2005" and (args.U0 is not None or args.U0_end is not None):
+    family = family_of(params)
+    if family != SEED_FAMILY and (args.U0 is not None or args.U0_end is not None):
         raise UsageError(f"--U0 is not allowed with preset {args.preset} (family {family}): it is driven by the "
                          "subglottal pressure: give --P-lung [Pa] (= P_sub; default its parameter Ps)")
-    inlet = params.airways.inlet if family == "sidlof2005" else "pressure"
-    if family == "sidlof2005" and (args.U0 is None) == (args.P_lung is None):
+    inlet = params.airways.inlet if family == SEED_FAMILY else "pressure"
+    if family == SEED_FAMILY and (args.U0 is None) == (args.P_lung is None):
         raise UsageError("give exactly one of --U0 [m/s] (inlet flow or cavity) and --P-lung [Pa] (inlet pressure)")
     if inlet == "pressure" and args.U0 is not None:
         raise UsageError(f"--U0 {args.U0:g} is not allowed with inlet = pressure: give --P-lung [Pa] "
@@ -54,7 +55,7 @@ def _cmd_simulate(args) -> int:
     from ..solvers.adaptive import integrate_adaptive     # the error-controlled integrator
 
     model = params          # a family's parameters go to simulate as they are
-    if family == "sidlof2005":      # bad input is refused before the compile note
+    if family == SEED_FAMILY:      # bad input is refused before the compile note
         from ..physics.model import Model
         from ..solvers.simulate import check_inputs
         model = Model.from_params(params)       # built once: simulate takes the model
@@ -119,7 +120,7 @@ def _cmd_threshold(args) -> int:
     res = find_threshold(params, U0_range=(args.U0_min, args.U0_max), tol=args.tol,
                          criticality=args.criticality, P_lung_range=(args.P_lung_min, args.P_lung_max),
                          sensitivities=args.sensitivities)
-    family = getattr(params, "family", "sidlof2005") != "sidlof2005"
+    family = is_family(params)
     if family:        # P_sub_crit and its own range P_sub_range: no U0 or airways fields
         from ..solvers.family_threshold import family_threshold_dict
         d = family_threshold_dict(res)

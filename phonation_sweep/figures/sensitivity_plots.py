@@ -70,10 +70,10 @@ def dominant_parameter(ds: xr.Dataset) -> xr.DataArray:
 
 def write_dominant_map(cube, x: str, y: str, sel=None, out=None) -> Path:
     """The categorical map of ``dominant_parameter`` (``plot map CUBE --var dominant_parameter``)."""
-    from ..io.output import open_netcdf
+    from ..sweeps.verify import open_verified   # checked against its checksums, netCDF or .zarr
     from .maps import map_figure, parse_sel, sel_suffix
 
-    with open_netcdf(cube, "cube file") as ds:
+    with open_verified(cube, "cube file") as ds:
         ds = ds.load()
     ds["dominant_parameter"] = dominant_parameter(ds)
     sel_si = parse_sel(sel, ds) if isinstance(sel, list) or sel is None else dict(sel)

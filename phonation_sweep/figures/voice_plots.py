@@ -27,7 +27,7 @@ from matplotlib.patches import Patch
 
 from ..analysis.dataset import check_variables
 from ..analysis.measures import contact_intervals
-from ..analysis.sound import P_REF, band_limited_flow, radiated_pressure
+from ..analysis.sound import P_REF, auto_bandwidth, band_limited_flow, radiated_pressure
 from .plots import CONTACT_STYLE, last_cycles, run_title, save_figure
 
 #: default number of whole cycles shown in the time-domain figures
@@ -38,12 +38,6 @@ def _wrapped(ds: xr.Dataset) -> str:
     import textwrap
 
     return textwrap.fill(run_title(ds), 90)
-
-
-def flow_bandwidth(ds: xr.Dataset) -> float | None:
-    """The flow band limit [Hz] that ``measures`` uses for MFDR and SPL (``bandwidth="auto"``):
-    none for the cavity and pressure inlets, 5 kHz for the flow inlet, whose flow stops with a step."""
-    return None if str(ds.attrs.get("param_inlet", "flow")) in ("cavity", "pressure") else 5000.0
 
 
 def _closed_phase(ax, ds, t0: float, t1: float) -> float:
@@ -63,7 +57,7 @@ def flow_figure(ds: xr.Dataset, n_cycles: int = N_CYCLES) -> Figure:
     check_variables(ds, ["glottal_area", "flow_rate", "gap"])
     t0, t1, starts = last_cycles(ds, n_cycles)
     t = np.asarray(ds["time"].values, dtype=float)
-    bw = flow_bandwidth(ds)
+    bw = auto_bandwidth(ds)
     U = band_limited_flow(ds, bw)
     dU = np.gradient(U, t)
     w = (t >= t0) & (t <= t1)
@@ -125,7 +119,7 @@ def spectrum_figure(ds: xr.Dataset, r: float = 0.2, fmax: float = 5000.0) -> Fig
     averages over (:func:`settled_window`: the transient left out), harmonics k F0 (``measures``'
     F0) marked up to ``fmax`` [Hz]."""
     t0, t1, F0, n = settled_window(ds)
-    p_da = radiated_pressure(ds, r, flow_bandwidth(ds))
+    p_da = radiated_pressure(ds, r, auto_bandwidth(ds))
     t = np.asarray(p_da["time"].values, dtype=float)
     w = (t >= t0) & (t < t1)
     fs = 1.0 / float(np.median(np.diff(t)))

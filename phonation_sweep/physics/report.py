@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .families import is_family
 from .model import Model
 from .params import PARAM_UNITS, ModelParams
 from .structure import in_vacuo_modes
@@ -16,7 +17,7 @@ def resolved_parameters(params: ModelParams) -> dict:
     ``flow_factor`` (top level) give the conversion of U0 to the inlet flow rate per unit depth,
     Q = U0 * flow_factor: it is U0 * H0 only when ``U0_reference`` is ``inlet``.  A model family's
     parameters give that family's quantities (``families.family_report``)."""
-    if getattr(params, "family", "sidlof2005") != "sidlof2005":
+    if is_family(params):
         from .families import family_report
         return family_report(params)
     model = Model.from_params(params)

@@ -42,6 +42,7 @@ import xarray as xr
 
 from ..physics.kernel import kernel
 from .. import __version__
+from ..physics.families import is_family
 from ..physics.geometry import GC_L1, throat
 from ..physics.model import D_TAU, Model, evaluate
 from ..io.output import cf_attributes, params_attrs
@@ -301,7 +302,7 @@ def simulate(params: ModelParams | Model, U0: float | None, duration: float, *, 
     ``message``, ``n_impacts`` and every parameter.  A model family's parameters (``physics/families``)
     go to ``family_simulate.simulate_entry`` (driven by P_lung = P_sub; U0 must be None).
     """
-    if getattr(params, "family", "sidlof2005") != "sidlof2005":
+    if is_family(params):
         from .family_simulate import simulate_entry
         return simulate_entry(params, U0, duration, U0_end=U0_end, initial=initial, perturbation=perturbation,
                               output_every=output_every, progress=progress, y0=y0, P_lung=P_lung,

@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from ..physics.families import is_family
 from ..physics.kernel import kernel
 from ..physics.model import D_SIZE, Model
 from ..physics.params import ModelParams, ParameterError
@@ -174,7 +175,7 @@ def find_threshold(params: ModelParams | Model, U0_range=(0.01, 10.0), tol: floa
     ``mode=False`` leaves out the critical mode's description in ``extra`` (a sweep's cube does
     not store it).
     """
-    if getattr(params, "family", "sidlof2005") != "sidlof2005":
+    if is_family(params):
         from .family_threshold import find_family_threshold
         if sensitivities is not None:    # dP_sub_crit/dtheta (family_sensitivity.py)
             from .family_sensitivity import with_family_sensitivities

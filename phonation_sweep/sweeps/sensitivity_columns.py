@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
+from ..physics.families import is_family
 from ..physics.params import PARAM_UNITS, ParameterError
 
 #: the derivative each kind of model's cube carries, with its CF unit
@@ -14,7 +15,7 @@ OUTPUTS = {"dU0_crit": "m s-1", "dP_sub_crit": "Pa"}
 
 def sensitivity_output(base) -> str:
     """``dU0_crit`` for the seed's parameters, ``dP_sub_crit`` for a model family's."""
-    return "dU0_crit" if getattr(base, "family", "sidlof2005") == "sidlof2005" else "dP_sub_crit"
+    return "dU0_crit" if not is_family(base) else "dP_sub_crit"
 
 
 def sensitivity_variables(names: list[str]) -> dict[str, str]:

@@ -40,6 +40,11 @@ class StoreError(RuntimeError):
     user_facing = True
 
 
+def is_zarr_result(out: str | os.PathLike) -> bool:
+    """``--out X.zarr``: the checkpoint store itself is the result (no netCDF, no cube in memory)."""
+    return str(out).rstrip("/").endswith(".zarr")
+
+
 @dataclass
 class ChunkResult:
     """What a task sends back: chunk ``k``'s arrays (first axis: its points) and messages as

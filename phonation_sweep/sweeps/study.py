@@ -54,6 +54,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .. import __version__
+from ..physics.families import is_family
 from ..physics.params import PARAM_UNITS as MODEL_PARAM_UNITS
 from ..physics.params import ModelParams, ParameterError, check_inlet_applies, inapplicable, inlet_message
 from .units import PARAM_LONG_NAMES, PARAM_UNITS, StudyError, UNIT_FACTORS, to_si
@@ -187,9 +188,8 @@ def _default_chunk_size(n: int, threshold, nonlinear, bifurcation, base) -> int:
     write of about 20 ms: at least 16 chunks of at most 400 points (the per-chunk costs then stay
     near 5 % of a 10^4-point map).  Anything dearer per point: at least 32 chunks of at most 100
     points, 4 with nonlinear runs."""
-    cheap = (nonlinear is None and bifurcation is None and threshold is not None
-             and threshold.criticality == "none" and not threshold.sensitivities
-             and getattr(base, "family", "sidlof2005") == "sidlof2005" and base.airways.inlet == "flow")
+    cheap = (nonlinear is None and bifurcation is None and threshold is not None and threshold.criticality == "none"
+             and not threshold.sensitivities and not is_family(base) and base.airways.inlet == "flow")
     if cheap:
         return max(1, min(400, math.ceil(n / 16)))
     return max(1, min(100 if nonlinear is None else 4, math.ceil(n / 32)))
@@ -243,7 +243,7 @@ def parse_study(raw: Mapping[str, Any], name: str = "study") -> Study:
         raise StudyError("axis frequency_scale cannot be combined with an f1 or f2 axis")
     # a parameter the study's inlet ignores (the inlet is the same at every point: it cannot be
     # an axis) is refused here, before any point is computed, rather than giving a cube of copies
-    family = getattr(base, "family", "sidlof2005") != "sidlof2005"    # a model family has no inlets
+    family = is_family(base)    # a model family has no inlets
     try:
         if not family:
             check_inlet_applies(base, list(fixed))

@@ -31,8 +31,9 @@ import xarray as xr
 from ..io.interrupts import caused_by_interrupt
 from ..io.progress import WarmRate, format_rate
 from .cube import CRITICALITY_VARS, THRESHOLD_VARS, Layout, build_cube, encode_flag  # noqa: F401
+from ..physics.families import family_of, is_family
 from ..physics.params import ParameterError
-from .store import CheckpointStore, ChunkResult
+from .store import CheckpointStore, ChunkResult, is_zarr_result  # noqa: F401 (is_zarr_result: re-exported)
 from .study import Study
 
 class SweepError(RuntimeError):
@@ -59,7 +60,7 @@ def evaluate_point(study: Study, values: Mapping[str, float]) -> dict[str, Any]:
 
     try:
         model = study.params_at(values)
-        if getattr(model, "family", "sidlof2005") == "sidlof2005":   # a model family's params go as they are
+        if not is_family(model):   # a model family's params go as they are
             model = Model.from_params(model)   # built once for threshold and runs
     except ParameterError as exc:
         return {"status": "failed", "message": f"invalid parameters: {exc}"}
@@ -147,11 +148,6 @@ def _run(study: Study, model, value: float, U0_crit: float) -> dict[str, Any]:
 def parts_dir(out: str | os.PathLike) -> Path:
     """Directory of the checkpoint stores of the cube ``out`` (one per study version)."""
     return Path(str(out) + ".parts")
-
-
-def is_zarr_result(out: str | os.PathLike) -> bool:
-    """``--out X.zarr``: the checkpoint store itself is the result (no netCDF, no cube in memory)."""
-    return str(out).rstrip("/").endswith(".zarr")
 
 
 def checkpoint_path(study: Study, out: str | os.PathLike) -> Path:
@@ -425,7 +421,7 @@ def cube_attributes(study: Study, history: str | None, engine: str) -> dict[str,
     return cf_attributes(study.title, f"{what} (engine: {engine}; phonation_sweep {__version__})",
                          study_name=study.name, study_hash=study.spec_hash, study_spec=study.spec_text,
                          study_toml=study.source_text or "", preset=study.preset,
-                         family=getattr(study.base, "family", "sidlof2005"),
+                         family=family_of(study.base),
                          description=study.description, engine=engine, package_version=__version__)
 
 

@@ -26,6 +26,7 @@ import xarray as xr
 
 from ..io.output import FileFormatError
 from .checksums import CUBE_FORMAT, array_checksum
+from .store import is_zarr_result
 
 _WARNED: set[str] = set()
 
@@ -56,10 +57,6 @@ class Damage:
             return f"{self.var}: {self.reason}"
         pts = f"point {self.start}" if self.stop - self.start == 1 else f"points {self.start}-{self.stop - 1}"
         return f"variable {self.var}, chunk {self.chunk} ({pts}): {self.reason}"
-
-
-def is_zarr(path: str | os.PathLike) -> bool:
-    return str(path).rstrip("/").endswith(".zarr")
 
 
 def repair_hint(path: str | os.PathLike, history: str = "") -> str:
@@ -309,7 +306,7 @@ def open_zarr_result(path: str | os.PathLike) -> xr.Dataset:
 # -- any cube ------------------------------------------------------------------------------------
 def verify_cube(path: str | os.PathLike, first_only: bool = False) -> list[Damage]:
     """All damage in the cube ``path`` ([] if intact); CubeUnverifiable without checksums."""
-    return verify_zarr(path, first_only) if is_zarr(path) else verify_netcdf(path, first_only)
+    return verify_zarr(path, first_only) if is_zarr_result(path) else verify_netcdf(path, first_only)
 
 
 def open_verified(path: str | os.PathLike, what: str = "cube file") -> xr.Dataset:
@@ -318,7 +315,7 @@ def open_verified(path: str | os.PathLike, what: str = "cube file") -> xr.Datase
     (format 1) is opened with a one-line warning.  Flags stay integer codes."""
     from ..io.output import open_netcdf
 
-    if is_zarr(path):
+    if is_zarr_result(path):
         if not Path(path).is_dir():
             raise FileFormatError(f"{path}: no such {what}")
         return open_zarr_result(path)
