@@ -313,8 +313,13 @@ def test_study_nonlinear_runs_driven_by_the_lung_pressure():
     out = evaluate_point(study, {"L_supra": 680.0})
     p = get_preset("sidlof2005").with_overrides({"inlet": "pressure", "L_supra": 680.0})
     m = vibration_measures(simulate(p, None, 0.25, P_lung=1.1 * out["P_lung_crit"]))
-    # the run completed: ok, or out_of_validity as its own validity says
-    assert out["run_status"] == ["ok" if m["validity"]["ok"] else "out_of_validity"]
+    # the run completed, out of validity for one reason only: the jet at the narrowest gap peaks at
+    # Mach 0.306 (the same to 1e-5 with a 10x tighter rtol), above the incompressible limit 0.3,
+    # while the contact stays small (penetration 5 % of the rest half-gap, limit 10 %)
+    assert out["run_status"] == ["out_of_validity"] and m["validity"]["state"] == "out_of_validity"
+    failed = [k for k, c in m["validity"]["checks"].items() if not c["ok"]]
+    assert failed == ["mach"] and 0.3 < m["validity"]["checks"]["mach"]["value"] < 0.32
+    assert "peak Mach number" in out["run_message"][0] and "delta/r" not in out["run_message"][0]
     assert out["F0"][0] == m["F0"]
     model = Model.from_params(p)
     assert out["U0_run"][0] == pytest.approx(m["mean_flow"] / (2 * p.geometry.h * model.flow_factor), rel=1e-12)

@@ -191,15 +191,20 @@ def test_body_cover_threshold_matches_a_hand_built_three_mass_system():
     R = np.array([[d_l, 0, -d_l], [0, d_u, -d_u], [-d_l, -d_u, d_l + d_u + d_B]])
     x0 = p.a01 / (2 * p.L)
 
-    def growth(Ps):
+    def eigenvalues(Ps):
         G = 2 * p.L * p.T_l * Ps / x0
         Kg = K - G * np.array([[1.0, -1.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
         A = np.block([[np.zeros((3, 3)), np.eye(3)], [-np.linalg.solve(M, Kg), -np.linalg.solve(M, R)]])
-        return np.linalg.eigvals(A).real.max()
+        return np.linalg.eigvals(A)
 
     r = find_threshold(p, criticality="none", P_lung_range=(10.0, 1000.0))
-    assert r.status == "ok"              # flutter or divergence, whichever eigenvalue crosses first
-    assert r.P_sub_crit == pytest.approx(brentq(growth, 10.0, 1000.0, xtol=1e-8), abs=0.02)
+    Pc = brentq(lambda Ps: eigenvalues(Ps).real.max(), 10.0, 1000.0, xtol=1e-8)
+    lam = eigenvalues(Pc)[np.argmax(eigenvalues(Pc).real)]
+    # the hand-built system's eigenvalue that crosses at Pc is real (the driving stiffness on x_l
+    # overcomes the stiffness): a divergence, without a frequency
+    assert lam.imag == 0
+    assert r.status == "ok" and r.kind == "divergence" and math.isnan(r.f_crit)
+    assert r.P_sub_crit == pytest.approx(Pc, abs=0.02)
 
 
 def test_free_undamped_folds_keep_their_energy():

@@ -286,9 +286,14 @@ def test_cli_smoke_study(tmp_path, capsys):
     with cube(out) as ds:
         assert (ds.status == "ok").all() and np.isfinite(ds.U0_crit).all()
         runs = ds.run_status.squeeze("U0_ratio")
-        ran = runs.isin(["ok", "out_of_validity"])     # (the seed's contact: out of validity, numbers kept)
+        # both runs (inlet = flow, 1.2 U0_crit) close the glottis, and while it is closed the rigid
+        # source's flow is dropped: a quarter to a third of it here, above the 5 % of validity.flow_discarded, so
+        # each is out of validity with its numbers kept (a run that stayed open could be "ok")
+        ran = runs == "out_of_validity"
         assert int(ran.sum()) == 2 and int((runs == "skipped").sum()) == 4  # [nonlinear] where
-        assert ran.sel(eta=3.0, gap=0.25e-3).item()
+        assert ran.sel(eta=3.0, gap=0.25e-3).item() and ran.sel(eta=1.5, gap=0.25e-3).item()
+        msgs = ds.run_message.squeeze("U0_ratio").where(ran, drop=True).values.ravel()
+        assert all("source flow discarded during closure" in str(m) for m in msgs), msgs
         assert np.isfinite(ds.F0.where(ran)).sum() == 2
         assert np.isnan(ds.F0.where(runs == "skipped")).all()
         import tomllib  # the study travels with the cube: parsing it back gives the same study

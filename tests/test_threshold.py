@@ -30,7 +30,9 @@ def test_preset_reproduces_seed_U0_crit(thr):
     """CI check of the seed's result (the calibrated target): U0_crit = 2.25 +- 0.02 m/s."""
     assert thr.status == "ok" and thr.kind == "flutter"
     assert abs(thr.U0_crit - 2.25) <= 0.02
-    assert thr.criticality in ("supercritical", "subcritical")
+    # l1 = +1.2e-6 > 0: subcritical, as the fscale variant's (same structure and flow) continued branch,
+    # which bends back (tests/test_orbits.py); its ramps' hysteresis agrees (test_ramps_give_hysteresis...)
+    assert thr.criticality == "subcritical" and thr.lyapunov > 0
     assert thr.P_sub_crit > 0
 
 
@@ -128,12 +130,13 @@ def test_ramps_give_hysteresis_consistent_with_lyapunov_sign(fscale_model, fscal
     model, thr = fscale_model, fscale_thr
     hy = ramp_hysteresis(model, thr.U0_crit)
     assert hy["U0_onset"] >= thr.U0_crit * 0.99          # a ramp can only delay the onset
+    # l1 > 0: a subcritical Hopf point (the continued branch bends back, tests/test_orbits.py), whose
+    # fold of cycles lies at about 0.67 m/s (docs/bifurcation.md), far below the down ramp's end at
+    # 0.9 U0_crit: the fold still vibrates there, so the offset is censored, a bound at the ramp's end
+    assert thr.criticality == "subcritical" and thr.lyapunov > 0
     assert hy["criticality"] == thr.criticality
-    if thr.criticality == "subcritical":
-        if hy["offset_censored"]:        # still vibrating at the ramp's end: a bound, not a value
-            assert np.isnan(hy["U0_offset"]) and hy["U0_offset_below"] < hy["U0_onset"]
-        else:
-            assert hy["U0_offset"] < hy["U0_onset"]
+    assert hy["offset_censored"] and np.isnan(hy["U0_offset"])
+    assert hy["U0_offset_below"] == pytest.approx(0.9 * thr.U0_crit) and hy["U0_offset_below"] < hy["U0_onset"]
 
 
 def test_censored_ramp_offset_is_a_bound(fscale_model):
