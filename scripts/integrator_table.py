@@ -69,18 +69,27 @@ def table(progress=True) -> str:
     return head + "\n\n" + "\n".join(lines) + "\n\n" + _energy(rtols, default)
 
 
-def _energy(rtols, default) -> str:
-    """The energy balance of the flow inlet over 0.08 s at 2.8 m/s against the tolerance (the test
-    ``test_energy_balance_with_flow_damping_and_impacts`` asks for a mismatch below 2e-4 of the
-    dissipated energy, which sets the default)."""
+def energy_mismatch(**over) -> tuple[float, float, int]:
+    """(max |energy balance| [J], dissipated energy [J], impacts) of the flow inlet over 0.08 s at
+    2.8 m/s (preset sidlof2005 with the overrides ``over``, e.g. ``rtol``, ``dt``):
+    ``analysis.energy.fold_energy_balance`` of that run (also docs/verification.md's
+    ``energy_balance`` and ``near_closure_substeps`` blocks, ``scripts/update_docs.py``)."""
     from phonation_sweep.analysis.energy import fold_energy_balance
     from phonation_sweep.physics.model import Model
     from phonation_sweep.solvers.simulate import simulate
 
+    m = Model.from_params(get_preset("sidlof2005").with_overrides(over))
+    ds = simulate(m, 2.8, 0.08)
+    return (*fold_energy_balance(m, ds), int(ds.attrs["n_impacts"]))
+
+
+def _energy(rtols, default) -> str:
+    """The energy balance of the flow inlet over 0.08 s at 2.8 m/s against the tolerance (the test
+    ``test_energy_balance_with_flow_damping_and_impacts`` asks for a mismatch below 2e-4 of the
+    dissipated energy, which sets the default)."""
     parts = []
     for r in (0.0, *rtols):
-        m = Model.from_params(get_preset("sidlof2005").with_overrides({"rtol": r}))
-        err, dis = fold_energy_balance(m, simulate(m, 2.8, 0.08))
+        err, dis, _ = energy_mismatch(rtol=r)
         parts.append(f"{err / dis:.1e} at rtol = " + ("0 (fixed RK4)" if r == 0 else f"{r:g}"))
     return ("Energy balance (flow inlet, 2.8 m/s, 0.08 s; kinetic + spring + Hertz energy against the integrated "
             "aerodynamic work and damping loss), mismatch / dissipated energy: " + ", ".join(parts) + ".  The "

@@ -398,18 +398,11 @@ def block_reference_threshold():
 
 
 def _energy_mismatch(dt, **over):
-    """(max |energy balance| [J], dissipated [J], impacts) over 0.08 s at 2.8 m/s: fixed RK4 steps of dt
-    unless ``over`` sets rtol."""
-    m = Model.from_params(params().with_overrides({"dt": dt, "rtol": 0.0, **over}))
-    ds = simulate(m, 2.8, 0.08)
-    st = m.structure
-    V = np.stack([ds.V1.values, ds.V2.values])
-    Vd = np.stack([ds.V1_dot.values, ds.V2_dot.values])
-    delta = np.maximum(-ds.gap.values, 0.0)
-    E = (0.5 * np.einsum("it,ij,jt->t", Vd, st.M, Vd) + 0.5 * np.einsum("it,ij,jt->t", V, st.K, V)
-         + 0.4 * m.ct[0] * delta ** 2.5)
-    bal = E - E[0] - (ds.work_aero.values - ds.work_damping.values)
-    return float(np.max(np.abs(bal))), float(ds.work_damping.values[-1]), int(ds.attrs["n_impacts"])
+    """(max |energy balance| [J], dissipated [J], impacts) over 0.08 s at 2.8 m/s
+    (``integrator_table.energy_mismatch``): fixed RK4 steps of dt unless ``over`` sets rtol."""
+    from integrator_table import energy_mismatch
+
+    return energy_mismatch(**{"dt": dt, "rtol": 0.0, **over})
 
 
 def block_energy_balance():
@@ -517,6 +510,24 @@ def all_blocks() -> dict:
     return gens
 
 
+def blocks_of_other_scripts() -> tuple[str, ...]:
+    """The blocks other generators write (each by its own ``--write``, minutes each): left alone here."""
+    from airways_tables import BLOCKS as airway_blocks
+    from integrator_table import BLOCKS as integrator_blocks
+    from sensitivity_tables import BLOCKS as sensitivity_blocks
+    from trust_tables import BLOCKS as trust_blocks
+
+    return (*airway_blocks,                             # scripts/airways_tables.py --write
+            "bifurcation_cavity", "bifurcation_flow",    # scripts/bifurcation_report.py --write
+            *trust_blocks, *sensitivity_blocks,          # scripts/trust_tables.py, sensitivity_tables.py --write
+            "timings",                                   # scripts/timings.py --write (compiling and sweeping)
+            "large_store", "client_memory",              # benchmarks/bench_large_store.py, bench_client_memory.py --write
+            *integrator_blocks,                          # scripts/integrator_table.py --write
+            "performance",                               # scripts/performance_report.py --write
+            "classic_checks",                            # scripts/classic_checks.py --write (docs/models.md)
+            "vrp_validity")                              # scripts/docs_figures.py (make docs-figures)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true", help="only report whether a file would change (exit 1)")
@@ -524,23 +535,11 @@ def main(argv=None) -> int:
                     help="regenerate only these blocks (the others are left as they are)")
     args = ap.parse_args(argv)
     gens = all_blocks()
-    from airways_tables import BLOCKS as airway_blocks   # rewritten by scripts/airways_tables.py --write
-    # and by scripts/bifurcation_report.py --write (minutes)
-    from trust_tables import BLOCKS as trust_blocks     # rewritten by scripts/trust_tables.py --write
-    airway_blocks = (*airway_blocks, "bifurcation_cavity", "bifurcation_flow", *trust_blocks)
-    from sensitivity_tables import BLOCKS as sensitivity_blocks   # by scripts/sensitivity_tables.py --write
-    airway_blocks = (*airway_blocks, *sensitivity_blocks)
-    airway_blocks = (*airway_blocks, "timings")   # scripts/timings.py --write (measures minutes of compiling and sweeping)
-    airway_blocks = (*airway_blocks, "large_store")   # benchmarks/bench_large_store.py --write (minutes to an hour)
-    airway_blocks = (*airway_blocks, "client_memory")   # benchmarks/bench_client_memory.py --write (minutes)
-    airway_blocks = (*airway_blocks, "integrator_accuracy")   # scripts/integrator_table.py --write (minutes)
-    airway_blocks = (*airway_blocks, "performance")   # scripts/performance_report.py --write (minutes)
+    other_blocks = blocks_of_other_scripts()
     files = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
     texts = {f: f.read_text() for f in files}
     used = {m["name"] for t in texts.values() for m in MARKER.finditer(t)}
-    airway_blocks = (*airway_blocks, "classic_checks")   # by scripts/classic_checks.py --write (docs/models.md)
-    airway_blocks = (*airway_blocks, "vrp_validity")   # by scripts/docs_figures.py (make docs-figures)
-    unknown = used - set(gens) - set(airway_blocks)
+    unknown = used - set(gens) - set(other_blocks)
     if unknown:
         print(f"error: unknown block(s) {', '.join(sorted(unknown))}", file=sys.stderr)
         return 2
@@ -552,7 +551,7 @@ def main(argv=None) -> int:
 
     def render(m):
         name = m["name"]
-        if name in airway_blocks or (args.only and name not in args.only.split(",")):
+        if name in other_blocks or (args.only and name not in args.only.split(",")):
             return m.group(0)
         if name not in cache:
             _log(f"block {name}")

@@ -14,13 +14,14 @@ import numpy as np
 
 def fold_energy_balance(model, ds) -> tuple[float, float]:
     """(max over the run of |E - E0 - (W_aero - W_damping)| [J], the dissipated W_damping [J])
-    with E = 1/2 V'^T M V' + 1/2 V^T K V + 2/5 kH delta^5/2 (delta the penetration)."""
+    with E = 1/2 V'^T M V' + 1/2 V^T K V + 2/5 kH delta^5/2 (delta the penetration; kH the Hertz
+    constant the model's kernel uses, ``model.ct[0]``: the given one or that of the material)."""
     st = model.structure
     V = np.stack([ds.V1.values, ds.V2.values])
     Vd = np.stack([ds.V1_dot.values, ds.V2_dot.values])
     delta = np.maximum(-ds.gap.values, 0.0)
     E = (0.5 * np.einsum("in,ij,jn->n", Vd, st.M, Vd) + 0.5 * np.einsum("in,ij,jn->n", V, st.K, V)
-         + 0.4 * model.params.contact.kH * delta ** 2.5)
+         + 0.4 * model.ct[0] * delta ** 2.5)
     balance = (E - E[0]) - (ds.work_aero.values - ds.work_damping.values)
     return float(np.max(np.abs(balance))), float(ds.work_damping.values[-1])
 
