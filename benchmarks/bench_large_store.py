@@ -33,9 +33,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def study_toml(path: Path, points: int) -> tuple[Path, int]:
     side = max(2, round(math.sqrt(points)))
-    path.write_text(f'title = "large threshold grid"\n[axes.eta]\nstart = 1.2\nstop = 4.0\nnum = {side}\nunit = "1"\n'
-                    f'[axes.gap]\nstart = 0.1\nstop = 0.6\nnum = {side}\nunit = "mm"\n'
-                    '[threshold]\ncriticality = "none"\n')
+    from shared import eta_gap_toml     # benchmarks/shared.py: the map of bench_sweep.py too
+
+    path.write_text(eta_gap_toml(side))
     return path, side * side
 
 

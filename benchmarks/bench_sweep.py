@@ -24,28 +24,20 @@ from distributed import Client, LocalCluster
 from phonation_sweep.sweeps.study import parse_study
 from phonation_sweep.sweeps.sweep import evaluate_point, run_chunk, run_sweep
 
+from shared import eta_gap_study, reference_threshold   # benchmarks/shared.py (the script's directory)
+
 
 def bench_study(points: int, chunk_size: int | None = None):
+    """The eta x gap map of about ``points`` points (``shared.eta_gap_study``)."""
     n = max(2, int(round(math.sqrt(points))))
     extra = {"chunk_size": chunk_size} if chunk_size else {}
-    return parse_study({
-        "title": "benchmark", **extra,
-        "axes": {"eta": {"start": 1.2, "stop": 4.0, "num": n, "unit": "1"},
-                 "gap": {"start": 0.1, "stop": 0.6, "num": n, "unit": "mm"}},
-        "threshold": {"criticality": "none"}}, name="bench")
+    return parse_study(eta_gap_study(n, **extra), name="bench")
 
 
 def today_point(study, values):
-    """A point as main at 3bc1d3c evaluated it: the model built from scratch (no geometry cache),
-    the reference scan + bisection, the critical mode described (issue 17's baseline)."""
-    from phonation_sweep.physics import model as model_mod
-    from phonation_sweep.solvers.threshold import find_threshold
-
-    model_mod._geometry.cache_clear()
-    model_mod._structure.cache_clear()
-    model = model_mod.Model.from_params(study.params_at(values))
+    """A point as main at 3bc1d3c evaluated it (``shared.reference_threshold``: issue 17's baseline)."""
     return {"status": "ok", "message": "",
-            **find_threshold(model, search="reference", **study.threshold.kwargs()).to_dict()}
+            **reference_threshold(study.params_at(values), **study.threshold.kwargs()).to_dict()}
 
 
 def _warm(study):

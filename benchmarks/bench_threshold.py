@@ -27,11 +27,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 ROOT = Path(__file__).resolve().parents[1]
 
-from phonation_sweep.physics import model as model_mod  # noqa: E402
 from phonation_sweep.physics.model import Model  # noqa: E402
 from phonation_sweep.physics.presets import get_preset  # noqa: E402
 from phonation_sweep.solvers.lyapunov import first_lyapunov_coefficient  # noqa: E402
 from phonation_sweep.solvers.threshold import find_threshold  # noqa: E402
+from shared import reference_threshold  # noqa: E402  (benchmarks/shared.py)
 
 
 def _cpu_per(fn, n):
@@ -43,11 +43,9 @@ def _cpu_per(fn, n):
 
 
 def today_point(params, **kw):
-    """Today's per-point work in a sweep: the model built from scratch, the reference search and
-    the critical mode's description."""
-    model_mod._geometry.cache_clear()
-    model_mod._structure.cache_clear()
-    return find_threshold(Model.from_params(params), search="reference", **kw)
+    """Today's per-point work in a sweep (``shared.reference_threshold``): the model built from
+    scratch, the reference search and the critical mode's description."""
+    return reference_threshold(params, **kw)
 
 
 def fast_point(params, **kw):

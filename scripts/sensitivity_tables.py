@@ -27,6 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
 from phonation_sweep.physics.presets import get_preset  # noqa: E402
+from phonation_sweep.physics.presets.ishizaka_flanagan1972 import ASYMMETRIC_CONVERGENT as FAMILY_ASYM  # noqa: E402
 from phonation_sweep.solvers.threshold import find_threshold  # noqa: E402
 
 PRESET = "sidlof2005"
@@ -34,8 +35,8 @@ PRESET = "sidlof2005"
 FAMILY_FD_TOL = 1e-8
 BLOCKS = ("sensitivity_elasticities", "sensitivity_cost", "family_elasticities", "sensitivity_screening")
 #: the model family's sets of ``family_elasticities``: the preset, and its asymmetric convergent variant
+#: (FAMILY_ASYM, the overrides the preset module defines)
 FAMILY_PRESET = "ishizaka_flanagan1972"
-FAMILY_ASYM = {"Q": 0.8, "a01": 6e-6}
 #: the parameters the prose names (seed's question: eta, gap, f1, f2 and the shape)
 HEADLINE = ("eta", "gap", "f1", "f2", "shape_scale")
 

@@ -12,10 +12,9 @@ import pytest
 
 from phonation_sweep.physics.params import ParameterError
 from phonation_sweep.physics.presets import get_preset
+from phonation_sweep.physics.presets.ishizaka_flanagan1972 import ASYMMETRIC_CONVERGENT as ASYM  # convergent, smooth
 from phonation_sweep.solvers.family_sensitivity import family_names, family_threshold_sensitivities
 from phonation_sweep.solvers.threshold import find_threshold
-
-ASYM = {"Q": 0.8, "a01": 6e-6}        # a01 > a02 = 5e-6: convergent rest glottis, smooth branch
 
 
 def _search(p, Pc):

@@ -23,6 +23,10 @@ PARAMS = TwoMassParams(m1=_M1, m2=_M2, k1=_K1, k2=_K2, kc=25.0,
                        r1=2 * _ZETA1 * math.sqrt(_M1 * _K1), r2=2 * _ZETA2 * math.sqrt(_M2 * _K2),
                        collision_factor=3.0, d1=0.25e-2, d2=0.05e-2, l=1.4e-2, a01=0.05e-4, a02=0.05e-4,
                        Q=1.0, Ps=8 * 98.0665, name="ishizaka_flanagan1972")
+#: overrides of an asymmetric (Q = 0.8), convergent (a01 = 6e-6 m^2 > a02 = 5e-6 m^2: a smooth static
+#: branch) variant, the second parameter set of the family's sensitivity checks (tests, the
+#: ``family_elasticities`` table of docs/sensitivity.md, benchmarks/bench_family_sensitivity.py)
+ASYMMETRIC_CONVERGENT = {"Q": 0.8, "a01": 6e-6}
 
 _IF = "Ishizaka & Flanagan 1972 (Bell Syst. Tech. J. 51:1233), standard set"
 ORIGINS = {

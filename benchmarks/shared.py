@@ -1,0 +1,46 @@
+"""What the benchmarks share (imported from ``benchmarks/``, not a benchmark of its own).
+
+* :func:`reference_threshold`: a threshold as main at 3bc1d3c computed it (issue 17's baseline,
+  "today" in docs/performance.md): the model built from scratch (the geometry and structure caches
+  of ``Model.from_params`` emptied first), the reference scan + bisection (``search="reference"``)
+  and the critical mode described.
+* :func:`eta_gap_study`: the eta x gap threshold map of the sweep benchmarks (``bench_sweep.py``,
+  ``bench_large_store.py``): a side x side grid, eta 1.2-4, gap 0.1-0.6 mm, criticality none; as the
+  raw study (a dict for ``parse_study``) or, :func:`eta_gap_toml`, as the text of a study file.
+"""
+from __future__ import annotations
+
+#: the axes of the eta x gap benchmark map: name -> (start, stop, unit)
+ETA_GAP_AXES = {"eta": (1.2, 4.0, "1"), "gap": (0.1, 0.6, "mm")}
+
+
+def clear_model_caches() -> None:
+    """Empty the channel geometry and structure caches of ``Model.from_params`` (a point not met before)."""
+    from phonation_sweep.physics import model as model_mod
+
+    model_mod._geometry.cache_clear()
+    model_mod._structure.cache_clear()
+
+
+def reference_threshold(params, **kw):
+    """The former method's threshold of ``params`` (a ThresholdResult): model built anew, reference
+    search, the critical mode described; ``kw`` go to ``find_threshold``."""
+    from phonation_sweep.physics.model import Model
+    from phonation_sweep.solvers.threshold import find_threshold
+
+    clear_model_caches()
+    return find_threshold(Model.from_params(params), search="reference", **kw)
+
+
+def eta_gap_study(side: int, title: str = "benchmark", **extra) -> dict:
+    """The raw study of the side x side eta x gap threshold map (``extra``: more top-level keys)."""
+    return {"title": title, **extra,
+            "axes": {k: {"start": a, "stop": b, "num": side, "unit": u} for k, (a, b, u) in ETA_GAP_AXES.items()},
+            "threshold": {"criticality": "none"}}
+
+
+def eta_gap_toml(side: int, title: str = "large threshold grid") -> str:
+    """The same study as the text of a study file."""
+    axes = "".join(f'[axes.{k}]\nstart = {a}\nstop = {b}\nnum = {side}\nunit = "{u}"\n'
+                   for k, (a, b, u) in ETA_GAP_AXES.items())
+    return f'title = "{title}"\n{axes}[threshold]\ncriticality = "none"\n'
