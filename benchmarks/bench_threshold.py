@@ -31,7 +31,7 @@ from phonation_sweep.physics.model import Model  # noqa: E402
 from phonation_sweep.physics.presets import get_preset  # noqa: E402
 from phonation_sweep.solvers.lyapunov import first_lyapunov_coefficient  # noqa: E402
 from phonation_sweep.solvers.threshold import find_threshold  # noqa: E402
-from shared import reference_threshold  # noqa: E402  (benchmarks/shared.py)
+from shared import PointByPoint, reference_threshold  # noqa: E402  (benchmarks/shared.py)
 
 
 def _cpu_per(fn, n):
@@ -120,7 +120,7 @@ def main(argv=None):
     t_ref, r = _cpu_per(lambda: find_threshold(model, criticality="none", search="reference"), 30)
     t_new, f = _cpu_per(lambda: find_threshold(model, criticality="none", mode=False), 30)
     V = np.array(r.V_eq)
-    t_l1_old, l1_old = _cpu_per(lambda: first_lyapunov_coefficient(model, r.U0_crit, V, batched=False), 30)
+    t_l1_old, l1_old = _cpu_per(lambda: first_lyapunov_coefficient(PointByPoint(model), r.U0_crit, V), 30)
     t_l1_new, l1_new = _cpu_per(lambda: first_lyapunov_coefficient(model, r.U0_crit, V), 30)
     t_ly, fl = _cpu_per(lambda: find_threshold(model), 30)
     rows = {"none": (t_ref, t_new, r, f), "lyapunov": (t_ref + t_l1_old, t_ly, r, fl)}

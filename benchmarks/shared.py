@@ -4,6 +4,9 @@
   "today" in docs/performance.md): the model built from scratch (the geometry and structure caches
   of ``Model.from_params`` emptied first), the reference scan + bisection (``search="reference"``)
   and the critical mode described.
+* :class:`PointByPoint`: a model whose ``rates`` (a batch of states in one compiled call) is one
+  ``Model.rate`` call per state, as the Lyapunov coefficient evaluated its stencil before the
+  batching (the former method's cost in ``bench_threshold.py``; the same numbers).
 * :func:`eta_gap_study`: the eta x gap threshold map of the sweep benchmarks (``bench_sweep.py``,
   ``bench_large_store.py``): a side x side grid, eta 1.2-4, gap 0.1-0.6 mm, criticality none; as the
   raw study (a dict for ``parse_study``) or, :func:`eta_gap_toml`, as the text of a study file.
@@ -30,6 +33,22 @@ def reference_threshold(params, **kw):
 
     clear_model_caches()
     return find_threshold(Model.from_params(params), search="reference", **kw)
+
+
+class PointByPoint:
+    """``model`` with ``rates(Y, drive, phase)`` evaluated row by row by ``model.rate``; every other
+    attribute is the model's."""
+
+    def __init__(self, model):
+        self._model = model
+
+    def __getattr__(self, name):
+        return getattr(self._model, name)
+
+    def rates(self, Y, drive, phase=1):
+        import numpy as np
+
+        return np.array([self._model.rate(y, drive, phase=phase) for y in Y])
 
 
 def eta_gap_study(side: int, title: str = "benchmark", **extra) -> dict:

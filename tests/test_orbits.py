@@ -330,3 +330,15 @@ def test_quasi_newton_corrector_gives_newtons_orbit_with_fewer_integrations(mode
     assert np.max(np.abs((b.y0 - a.y0) / prob.scales())) < 1e-6
     assert np.allclose(b.multipliers, a.multipliers, atol=1e-4)
     assert nb < na
+
+
+def test_problem_in_another_parameter_builds_its_models_as_from_params(model):
+    # continuation in eta at a fixed U0: the model at each value is physics.perturbed's, which is
+    # from_params' bit for bit (tests/test_perturbed_model.py) and keeps the channel geometry (eta
+    # changes no geometry)
+    prob = OrbitProblem(model, param="eta", U0=2.5)
+    got, U0 = prob.at(2.1)
+    ref = Model.from_params(model.params.with_overrides({"eta": 2.1}))
+    assert U0 == 2.5 and got.params == ref.params and got.geometry is model.geometry
+    for a, b in ((got.fl, ref.fl), (got.ct, ref.ct), (got.structure.K, ref.structure.K), (got.geometry.x, ref.geometry.x)):
+        np.testing.assert_array_equal(a, b)

@@ -102,14 +102,21 @@ def test_batched_rates_equal_one_call_per_state():
             assert np.array_equal(r, model.rate(y, drive, phase=1))
 
 
-def test_batched_lyapunov_coefficient_is_the_point_by_point_one():
+def test_lyapunov_coefficient_does_not_depend_on_the_stencil_step():
+    # l1 from central differences of the batched stencil (Model.rates, row by row Model.rate: above)
+    # is the derivatives' value, not a step artefact: doubling or halving the step h (a fraction of
+    # 1 % of the state scales) moves it by less than 3e-4 of itself (3e-5 for h = 1, 1.3e-4 for
+    # h = 1/4, where rounding starts to show: 2e-3 at h = 1/8).  Its sign is checked against the continued branch's bend in
+    # tests/test_orbits.py and against ramps in tests/test_threshold.py.
     from phonation_sweep.solvers.lyapunov import first_lyapunov_coefficient
 
     model = Model.from_params(get_preset("sidlof2005"))
     r = find_threshold(model, criticality="none", mode=False)
     V = np.array(r.V_eq)
     l1 = first_lyapunov_coefficient(model, r.U0_crit, V)
-    assert np.isfinite(l1) and l1 == first_lyapunov_coefficient(model, r.U0_crit, V, batched=False)
+    assert np.isfinite(l1) and l1 > 0
+    for h in (1.0, 0.25):
+        assert first_lyapunov_coefficient(model, r.U0_crit, V, h=h) == pytest.approx(l1, rel=3e-4), h
 
 
 def test_sweep_shortcuts_give_the_same_numbers():

@@ -5,8 +5,8 @@ l1 = Re[<p, C(q,q,qb)> - 2 <p, B(q, A^-1 B(q,qb))> + <p, B(qb, (2iw - A)^-1 B(q,
 with the second and third derivatives B, C of the right-hand side by central differences in
 coordinates scaled by the gap.  The stencil points of each stage (the state matrix; B(q,qb),
 B(q,q) and C(q,q,qb); the two B of the solved vectors) go to the compiled right-hand side in one
-call (``Model.rates``), and are summed in the same order as one call per point would be, so l1
-is the same number as evaluating the stencil point by point (``batched=False``).
+call (``Model.rates``, row by row the same numbers as ``Model.rate``), and are summed in the same
+order as one call per point would be.
 """
 from __future__ import annotations
 
@@ -43,14 +43,12 @@ def _c_terms(u, v, wv):
     return out
 
 
-def first_lyapunov_coefficient(model: Model, U0: float, V_eq: np.ndarray, h: float = 0.5, x0=None, *,
-                               batched: bool = True) -> float:
+def first_lyapunov_coefficient(model: Model, U0: float, V_eq: np.ndarray, h: float = 0.5, x0=None) -> float:
     """First Lyapunov coefficient l1 of the Hopf point at U0 [1/s, in scaled coordinates].
 
     Central differences in coordinates scaled by the gap (step ``h`` = fraction of a scale, the
     scale being 1 % of ``_scales``); only its sign is used.  ``x0``: the full equilibrium state
-    (airway inlets; ``U0`` is then their drive).  ``batched=False`` evaluates the stencil one
-    ``Model.rate`` call per point, as before the batching (the same number, slower).
+    (airway inlets; ``U0`` is then their drive).
     """
     if x0 is None:
         S = _scales(model) * 0.01
@@ -60,8 +58,6 @@ def first_lyapunov_coefficient(model: Model, U0: float, V_eq: np.ndarray, h: flo
         S = state_scales(model, U0) * 0.01
 
     def F(rows):
-        if not batched:
-            return np.array([model.rate(x0 + S * z, U0, phase=1) / S for z in rows])
         Z = np.array(rows)
         return model.rates(x0 + S * Z, U0, phase=1) / S
 

@@ -38,6 +38,7 @@ import numpy as np
 from ..physics.geometry import throat
 from ..physics.model import Model
 from ..physics.params import ParameterError
+from ..physics.perturbed import perturbed_model
 from .simulate import EV_IMPACT, integrate
 
 #: index of the lift velocity V2' in the state vector (the Poincare section is V2' = 0, upward)
@@ -110,7 +111,8 @@ class OrbitProblem:
         key = float(value)
         if key not in self._cache:
             self._cache.clear()
-            self._cache[key] = Model.from_params(self.model.params.with_overrides({self.param: key}))
+            # from_params(with_overrides) bit for bit, reusing the parts the step does not change
+            self._cache[key] = perturbed_model(self.model, self.param, key)
         return self._cache[key], self.U0
 
     def scales(self) -> np.ndarray:
