@@ -58,7 +58,11 @@ def test_threshold_is_where_the_leading_eigenvalue_crosses(model, thr):
     below = linearise(model, thr.U0_crit - 2e-3).eigenvalues[0]
     above = linearise(model, thr.U0_crit + 2e-3).eigenvalues[0]
     assert below.real < 0 < above.real
-    assert abs(above.imag) / (2 * np.pi) == pytest.approx(thr.f_crit, rel=0.01)
+    # f_crit is the crossing eigenvalue's frequency (1e-9 apart here), which moves by 1.5e-4 of
+    # itself over the 2e-3 m/s to ``above``
+    at = linearise(model, thr.U0_crit).eigenvalues[0]
+    assert abs(at.imag) / (2 * np.pi) == pytest.approx(thr.f_crit, rel=1e-6)
+    assert abs(above.imag) / (2 * np.pi) == pytest.approx(thr.f_crit, rel=1e-3)
 
 
 def _growth_and_frequency(ds, V_eq, t0, t1):
