@@ -1,6 +1,7 @@
-"""Generate the table of docs/performance.md (block ``performance``) from the benchmarks.
+"""Generate the blocks of docs/performance.md (``performance``, ``search_cost``) from the benchmarks.
 
     .venv/bin/python scripts/performance_report.py [--points 10000] [--grid 50] [--write]
+    .venv/bin/python scripts/performance_report.py --block search_cost [--write]   # that block alone
 
 Runs, each in its own process so that nothing is warm that should not be:
 * ``benchmarks/bench_threshold.py --grid N --default-study``: one threshold of the preset and
@@ -9,8 +10,11 @@ Runs, each in its own process so that nothing is warm that should not be:
   processes, and today's per-point method on a smaller map;
 * ``phonation-sweep threshold --json`` cold (an empty ``NUMBA_CACHE_DIR``) and warm (CPU s), and
   ``simulate --U0 2.8 --duration 0.01`` cold on an empty cache of its own.
-Prints the block; ``--write`` puts it into docs/performance.md.  Takes several minutes (the cold
+and ``scripts/search_statistics.py`` (block ``search_cost``: the search's eigen-solves per point, the
+benchmark map's median U0_crit, the cost outside the search, a chunk's store write; several minutes).
+Prints the blocks; ``--write`` puts them into docs/performance.md.  Takes several minutes (the cold
 compile and the 10^4-point map); the load average is part of the table, since the machine is shared.
+``--block search_cost`` measures and writes only that block.
 """
 from __future__ import annotations
 
@@ -71,6 +75,14 @@ def _met(ok: bool) -> str:
     return "met" if ok else "**not met**"
 
 
+def verdict(rows) -> str:
+    """The sentence saying which goals are met, from the rows' flags (``_met``), never written by hand."""
+    met = [r[0] for r in rows if r[4] == _met(True)]
+    not_met = [r[0] for r in rows if r[4] == _met(False)]
+    say = lambda names: "; ".join(names) if names else "none"   # noqa: E731
+    return f"Goals not met: {say(not_met)}.  Goals met: {say(met)}."
+
+
 def render(th: dict, sw: dict, st: dict, loads: list[float]) -> str:
     g, d = th["grid"], th.get("default_study")
     t = sw["today"]
@@ -104,6 +116,7 @@ def render(th: dict, sw: dict, st: dict, loads: list[float]) -> str:
                   _met(d["kind_agreement"] >= 0.995))]
     lines = ["| what | today | now | goal | |", "|---|---|---|---|---|"]
     lines += [f"| {a} | {b} | {c} | {e} | {f} |" for a, b, c, e, f in rows]
+    lines += ["", verdict(rows)]
     lines += ["", f"Measured on {os.cpu_count()} cores shared with other work: load average "
               f"{min(loads):.1f}-{max(loads):.1f} during the run (an idle machine has about 0; the wall "
               f"times and the worker ratios scale with the load, the CPU times much less).  \"today\" is "
@@ -130,8 +143,20 @@ def main(argv=None) -> int:
     ap.add_argument("--points", type=int, default=10000, help="points of the sweep benchmark's map")
     ap.add_argument("--grid", type=int, default=50, help="N of the N x N eta x gap accuracy grid")
     ap.add_argument("--repeat", type=int, default=1, help="timings of each sweep mode (best kept)")
-    ap.add_argument("--write", action="store_true", help="rewrite the block in docs/performance.md")
+    ap.add_argument("--write", action="store_true", help="rewrite the block(s) in docs/performance.md")
+    ap.add_argument("--block", choices=("search_cost",), default=None,
+                    help="measure and write only this block (search_cost: several minutes)")
     args = ap.parse_args(argv)
+    import search_statistics
+
+    cost = search_statistics.render(search_statistics.measure())
+    if args.block == "search_cost":
+        print(cost)
+        if args.write:
+            from airways_tables import write_blocks
+
+            write_blocks({"search_cost": cost})
+        return 0
     loads = [os.getloadavg()[0]]
     th = _run_json(["benchmarks/bench_threshold.py", "--grid", str(args.grid), "--default-study"])
     loads.append(os.getloadavg()[0])
@@ -140,11 +165,11 @@ def main(argv=None) -> int:
     st = startup()
     loads.append(os.getloadavg()[0])
     text = render(th, sw, st, loads)
-    print(text)
+    print(text + "\n\n" + cost)
     if args.write:
         from airways_tables import write_blocks
 
-        write_blocks({"performance": text})
+        write_blocks({"performance": text, "search_cost": cost})
     return 0
 
 

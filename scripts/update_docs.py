@@ -523,7 +523,7 @@ def blocks_of_other_scripts() -> tuple[str, ...]:
             "timings",                                   # scripts/timings.py --write (compiling and sweeping)
             "large_store", "client_memory",              # benchmarks/bench_large_store.py, bench_client_memory.py --write
             *integrator_blocks,                          # scripts/integrator_table.py --write
-            "performance",                               # scripts/performance_report.py --write
+            "performance", "search_cost",                # scripts/performance_report.py --write
             "classic_checks",                            # scripts/classic_checks.py --write (docs/models.md)
             "vrp_validity")                              # scripts/docs_figures.py (make docs-figures)
 
