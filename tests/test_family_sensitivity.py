@@ -17,22 +17,23 @@ from phonation_sweep.solvers.family_sensitivity import family_names, family_thre
 from phonation_sweep.solvers.threshold import find_threshold
 
 
-def _search(p, Pc):
+def _search(p, Pc, kind):
     # from 1 Pa: the static equilibrium is continued up from low pressure (a start at 0.8 Pc finds no
-    # open equilibrium for the body-cover preset's nearly rectangular rest glottis)
+    # open equilibrium for the body-cover preset's nearly rectangular rest glottis); the kind is the
+    # base point's: a difference across a change of kind would be no derivative
     r = find_threshold(p, criticality="none", tol=1e-8, scan_step=0.01, P_lung_range=(1.0, 1.3 * Pc))
-    assert r.status == "ok" and r.kind in ("flutter", "divergence"), r
+    assert r.status == "ok" and r.kind == kind, r
     return np.array([r.P_sub_crit, r.f_crit])
 
 
-def _fd(p, name, Pc, rel=1e-3, side=0):
+def _fd(p, name, Pc, kind, rel=1e-3, side=0):
     """d(P_sub_crit, f_crit)/dtheta: central (side 0) or second-order one-sided (+1 / -1) differences."""
     v = float(p.get(name))
     h = rel * v
-    at = lambda k: _search(p.with_overrides({name: v + k * h}), Pc)   # noqa: E731
+    at = lambda k: _search(p.with_overrides({name: v + k * h}), Pc, kind)   # noqa: E731
     if side == 0:
         return (at(1) - at(-1)) / (2 * h)
-    return side * (-3 * _search(p, Pc) + 4 * at(side) - at(2 * side)) / (2 * h)
+    return side * (-3 * _search(p, Pc, kind) + 4 * at(side) - at(2 * side)) / (2 * h)
 
 
 def _sens(p, lo=10.0):
@@ -47,7 +48,7 @@ def _check_against_fd(p, one_sided=None, rtol=1e-3, lo=10.0):
     for name, e in sens.items():
         if abs(e["elasticity_P_sub_crit"]) <= 0.01:
             continue
-        fd = _fd(p, name, res.P_sub_crit, side=(one_sided or {}).get(name, 0))
+        fd = _fd(p, name, res.P_sub_crit, res.kind, side=(one_sided or {}).get(name, 0))
         assert e["dP_sub_crit"] == pytest.approx(fd[0], rel=rtol), (name, e, fd)
         if res.kind == "divergence":        # no frequency
             checked += 1
@@ -116,7 +117,7 @@ def test_static_divergence_of_the_decoupled_lower_mass_is_exact():
     assert np.isnan(sens["k1"]["df_crit"])                  # a divergence has no frequency
     # a01 alone moves the equilibrium off the kink: an imperfection of the pitchfork, not differentiable
     assert np.isnan(sens["a01"]["dP_sub_crit"]) and "not differentiable" in sens["a01"]["note"]
-    assert sens["k1"]["dP_sub_crit"] == pytest.approx(_fd(p, "k1", res.P_sub_crit)[0], rel=1e-4)
+    assert sens["k1"]["dP_sub_crit"] == pytest.approx(_fd(p, "k1", res.P_sub_crit, res.kind)[0], rel=1e-4)
 
 
 @pytest.mark.slow
