@@ -329,7 +329,8 @@ def test_cli_sweep_on_existing_scheduler(tmp_path, client, capsys):
                  "--scheduler", client.scheduler.address]) == 0
     assert "6 points (6 ok)" in capsys.readouterr().out
     with cube(out) as ds:
-        assert np.isfinite(ds.F0).any() and (ds.status == "ok").all()
+        # the smoke study's [nonlinear] where runs 2 of its 6 points (test_cli_smoke_study)
+        assert int(np.isfinite(ds.F0).sum()) == 2 and (ds.status == "ok").all()
 
 
 def test_malformed_point_result_fails_that_point_only(tmp_path):
