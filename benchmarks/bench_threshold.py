@@ -27,11 +27,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 ROOT = Path(__file__).resolve().parents[1]
 
-from phonation_sweep.physics import model as model_mod  # noqa: E402
 from phonation_sweep.physics.model import Model  # noqa: E402
 from phonation_sweep.physics.presets import get_preset  # noqa: E402
 from phonation_sweep.solvers.lyapunov import first_lyapunov_coefficient  # noqa: E402
 from phonation_sweep.solvers.threshold import find_threshold  # noqa: E402
+from shared import PointByPoint, reference_threshold  # noqa: E402  (benchmarks/shared.py)
 
 
 def _cpu_per(fn, n):
@@ -43,11 +43,9 @@ def _cpu_per(fn, n):
 
 
 def today_point(params, **kw):
-    """Today's per-point work in a sweep: the model built from scratch, the reference search and
-    the critical mode's description."""
-    model_mod._geometry.cache_clear()
-    model_mod._structure.cache_clear()
-    return find_threshold(Model.from_params(params), search="reference", **kw)
+    """Today's per-point work in a sweep (``shared.reference_threshold``): the model built from
+    scratch, the reference search and the critical mode's description."""
+    return reference_threshold(params, **kw)
 
 
 def fast_point(params, **kw):
@@ -122,7 +120,7 @@ def main(argv=None):
     t_ref, r = _cpu_per(lambda: find_threshold(model, criticality="none", search="reference"), 30)
     t_new, f = _cpu_per(lambda: find_threshold(model, criticality="none", mode=False), 30)
     V = np.array(r.V_eq)
-    t_l1_old, l1_old = _cpu_per(lambda: first_lyapunov_coefficient(model, r.U0_crit, V, batched=False), 30)
+    t_l1_old, l1_old = _cpu_per(lambda: first_lyapunov_coefficient(PointByPoint(model), r.U0_crit, V), 30)
     t_l1_new, l1_new = _cpu_per(lambda: first_lyapunov_coefficient(model, r.U0_crit, V), 30)
     t_ly, fl = _cpu_per(lambda: find_threshold(model), 30)
     rows = {"none": (t_ref, t_new, r, f), "lyapunov": (t_ref + t_l1_old, t_ly, r, fl)}

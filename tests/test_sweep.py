@@ -286,9 +286,14 @@ def test_cli_smoke_study(tmp_path, capsys):
     with cube(out) as ds:
         assert (ds.status == "ok").all() and np.isfinite(ds.U0_crit).all()
         runs = ds.run_status.squeeze("U0_ratio")
-        ran = runs.isin(["ok", "out_of_validity"])     # (the seed's contact: out of validity, numbers kept)
+        # both runs (inlet = flow, 1.2 U0_crit) close the glottis, and while it is closed the rigid
+        # source's flow is dropped: a quarter to a third of it here, above the 5 % of validity.flow_discarded, so
+        # each is out of validity with its numbers kept (a run that stayed open could be "ok")
+        ran = runs == "out_of_validity"
         assert int(ran.sum()) == 2 and int((runs == "skipped").sum()) == 4  # [nonlinear] where
-        assert ran.sel(eta=3.0, gap=0.25e-3).item()
+        assert ran.sel(eta=3.0, gap=0.25e-3).item() and ran.sel(eta=1.5, gap=0.25e-3).item()
+        msgs = ds.run_message.squeeze("U0_ratio").where(ran, drop=True).values.ravel()
+        assert all("source flow discarded during closure" in str(m) for m in msgs), msgs
         assert np.isfinite(ds.F0.where(ran)).sum() == 2
         assert np.isnan(ds.F0.where(runs == "skipped")).all()
         import tomllib  # the study travels with the cube: parsing it back gives the same study
@@ -324,7 +329,8 @@ def test_cli_sweep_on_existing_scheduler(tmp_path, client, capsys):
                  "--scheduler", client.scheduler.address]) == 0
     assert "6 points (6 ok)" in capsys.readouterr().out
     with cube(out) as ds:
-        assert np.isfinite(ds.F0).any() and (ds.status == "ok").all()
+        # the smoke study's [nonlinear] where runs 2 of its 6 points (test_cli_smoke_study)
+        assert int(np.isfinite(ds.F0).sum()) == 2 and (ds.status == "ok").all()
 
 
 def test_malformed_point_result_fails_that_point_only(tmp_path):
