@@ -89,3 +89,36 @@ def test_hermite_basis_end_conditions_and_derivative():
         fd = (np.array(hermite(s + e))[:4] - np.array(hermite(s - e))[:4]) / (2 * e)
         assert np.allclose(fd, np.array(hermite(s))[4:], atol=1e-8)
         assert abs(hermite(s)[0] + hermite(s)[2] - 1.0) < 1e-15      # h00 + h01 = 1
+
+
+def _numpy_grid(L0, L, L2, x_peak, n_body, refine):
+    """The grid's definition in numpy (the compiled make_grid must give these nodes bit for bit)."""
+    d = L / n_body
+    parts = [np.linspace(-L0, 0.0, max(int(np.ceil(L0 / d - 1e-9)), 1) + 1), np.linspace(0.0, L, n_body + 1),
+             np.linspace(L, L + L2, max(int(np.ceil(L2 / d - 1e-9)), 1) + 1)]
+    if refine > 1:
+        lo, hi = max(x_peak - 0.1 * L, 0.0), min(x_peak + 0.1 * L, L)
+        parts.append(np.linspace(lo, hi, int(np.ceil((hi - lo) / (d / refine))) + 1))
+    x = np.unique(np.concatenate(parts))
+    return x[np.concatenate(([True], np.diff(x) > 1e-12 * L))]
+
+
+def test_compiled_grid_is_the_numpy_definition_bit_for_bit():
+    """make_grid (one compiled call) against np.linspace / np.unique / the 1e-12 L filter, over
+    lengths, extensions, resolutions and throat positions (the window clipped at 0 and at L)."""
+    from phonation_sweep.physics.geometry import make_grid
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        L = float(rng.uniform(5e-3, 12e-3))
+        L0, L2 = (float(rng.uniform(0.02, 1.0)) * L for _ in range(2))
+        n_body, refine = int(rng.choice([8, 16, 64, 100])), int(rng.choice([1, 2, 8, 16]))
+        x_peak = float(rng.choice([0.0, L, 0.05 * L, rng.uniform(0.0, L)]))
+        got = make_grid(L0, L, L2, x_peak, n_body, refine)
+        np.testing.assert_array_equal(got, _numpy_grid(L0, L, L2, x_peak, n_body, refine))
+
+
+def test_peak_is_computed_once_and_is_not_a_field():
+    s = FoldShape.from_params(GeometryParams(shape="keep_curvature"))
+    from dataclasses import fields
+    assert s.peak() is s.peak() and s.peak() == s._find_peak()
+    assert [f.name for f in fields(s)] == ["pieces", "L"] and "_peak" not in repr(s)

@@ -40,3 +40,36 @@ def test_unreachable_frequencies_are_a_clear_error(preset):
         preset.with_overrides({"f1": 100.0, "f2": 100.5}).validate()
         from phonation_sweep.physics.model import Model
         Model.from_params(preset.with_overrides({"f1": 100.0, "f2": 100.5}))
+
+
+def _numpy_moments(shape, L1, rotary):
+    """m, S, I per unit rho_t h by the numpy expressions (FoldShape.a, np.sum over the 8 nodes)."""
+    from phonation_sweep.physics.structure import GAUSS_8
+    xg, wg = GAUSS_8
+    m = S = I = 0.0
+    for x_lo, x_hi, *_ in shape.pieces:
+        x = 0.5 * (x_hi - x_lo) * xg + 0.5 * (x_hi + x_lo)
+        w = 0.5 * (x_hi - x_lo) * wg
+        a, r = shape.a(x), x - L1
+        m, S, I = m + np.sum(w * a), S + np.sum(w * a * r), I + np.sum(w * a * r * r)
+        if rotary:
+            I += np.sum(w * a**3) / 3.0
+    return m, S, I
+
+
+@pytest.mark.parametrize("shape", ["c1_refit", "shifted_constant", "keep_curvature"])
+def test_compiled_moments_are_the_numpy_integrals(shape):
+    """structure.shape_moments (one compiled call) against the numpy expressions: bit for bit
+    without rotary inertia (products, sums in numpy's pairwise order); with it to rounding (a^3 is
+    libm's pow in both here, but numpy may use its own SIMD power on other machines)."""
+    from phonation_sweep.physics.geometry import FoldShape
+    from phonation_sweep.physics.params import GeometryParams
+    from phonation_sweep.physics.structure import GAUSS_8, shape_moments
+    rng = np.random.default_rng(7)
+    for _ in range(100):
+        gp = GeometryParams(shape=shape, L=float(rng.uniform(6e-3, 12e-3)), L1_over_L=float(rng.uniform(0.3, 0.7)),
+                            shape_scale=float(rng.uniform(0.7, 1.3)))
+        s = FoldShape.from_params(gp)
+        assert shape_moments(s.pieces, gp.L1, *GAUSS_8, False) == _numpy_moments(s, gp.L1, False)
+        np.testing.assert_allclose(shape_moments(s.pieces, gp.L1, *GAUSS_8, True), _numpy_moments(s, gp.L1, True),
+                                   rtol=4e-16, atol=0)

@@ -31,6 +31,7 @@ different ``gap`` moves the channel wall, H0 = max a + gap.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from .kernel import kernel
@@ -50,6 +51,7 @@ A1_REF, B1_REF, C1_REF = -5.79, 0.72, 0.0019
 A2_PRINTED = -870.0
 
 
+@lru_cache(maxsize=None)
 def _keep_curvature_pieces() -> tuple[tuple[float, float, float], float]:
     """(A2, B2, C2) and the joint x_j of the ``keep_curvature`` reconstruction [m].
 
@@ -141,9 +143,17 @@ class FoldShape:
         return 1.0 / (2.0 * abs(A))
 
     def peak(self) -> tuple[float, float]:
-        """(x, a) of the highest point of the shape [m]."""
+        """(x, a) of the highest point of the shape [m] (computed once per shape: a build and the
+        model's contact constants both ask)."""
+        cached = self.__dict__.get("_peak")
+        if cached is None:
+            cached = self._find_peak()
+            object.__setattr__(self, "_peak", cached)   # a cache, not a field: eq and repr ignore it
+        return cached
+
+    def _find_peak(self) -> tuple[float, float]:
         best = (0.0, -np.inf)
-        for x_lo, x_hi, A, B, C in self.pieces:
+        for x_lo, x_hi, A, B, C in self.pieces.tolist():     # floats: numpy scalars' arithmetic, faster
             cands = [x_lo, x_hi]
             if A < 0:
                 cands.append(min(max(-B / (2 * A), x_lo), x_hi))
@@ -185,15 +195,11 @@ class ChannelGeometry:
         x_peak, a_peak = shape.peak()
         H0 = a_peak + gp.gap
         L, L0, L2, L1 = gp.L, gp.L0, gp.L2, gp.L1
-        coef = np.zeros(GC_SIZE)
-        coef[[GC_L0, GC_L, GC_L2, GC_L1, GC_XJ]] = L0, L, L2, L1, shape.pieces[1, 0]
-        coef[GC_A1:GC_C1 + 1] = shape.pieces[0, 2:]
-        coef[GC_A2:GC_C2 + 1] = shape.pieces[1, 2:]
-        coef[GC_A0] = float(shape.a(0.0))
-        coef[GC_DA0] = float(shape.da(0.0))
-        coef[GC_AL] = float(shape.a(L))
-        coef[GC_DAL] = float(shape.da(L))
-        coef[GC_H0] = H0
+        (_, xj, A1, B1, C1), (_, _, A2, B2, C2) = shape.pieces.tolist()
+        # a(0), a'(0) on the first parabola and a(L), a'(L) on the second: FoldShape.a and .da's
+        # arithmetic on floats (the same numbers, without four numpy calls)
+        coef = np.array([L0, L, L2, L1, xj, A1, B1, C1, A2, B2, C2, A1 * (0.0 * 0.0) + B1 * 0.0 + C1,
+                         2 * A1 * 0.0 + B1, A2 * (L * L) + B2 * L + C2, 2 * A2 * L + B2, H0])
         x = make_grid(L0, L, L2, x_peak, n_body, throat_refine)
         a_rest, phi, Phi = grid_values(x, coef)
         return cls(gp, shape, H0, x, a_rest, phi, Phi, coef)
@@ -237,22 +243,56 @@ class ChannelGeometry:
         return 2.0 * h * max(self.gap(V)[0], 0.0)
 
 
-def make_grid(L0: float, L: float, L2: float, x_peak: float, n_body: int, refine: int) -> np.ndarray:
-    """Grid nodes on [-L0, L + L2]: spacing L/n_body, refined by ``refine`` near the throat.
+@kernel
+def make_grid(L0, L, L2, x_peak, n_body, refine):
+    """Grid nodes on [-L0, L + L2]: spacing L/n_body, refined by ``refine`` near the throat [m].
 
     Nodes fall on -L0, 0, L, L + L2 exactly; the refined window is x_peak +- 0.1 L within [0, L].
-    """
+    The pieces are numpy's ``linspace`` (node i = start + i (stop - start)/(n - 1), the last one
+    stop), merged in order, a node closer than 1e-12 L to the one before dropped, in one compiled call: the nodes
+    of ``np.unique(np.concatenate(linspaces))`` to the last bit (``tests/test_geometry.py``)."""
     d = L / n_body
-    parts = [np.linspace(-L0, 0.0, max(int(np.ceil(L0 / d - 1e-9)), 1) + 1),
-             np.linspace(0.0, L, n_body + 1),
-             np.linspace(L, L + L2, max(int(np.ceil(L2 / d - 1e-9)), 1) + 1)]
-    if refine > 1:
-        lo, hi = max(x_peak - 0.1 * L, 0.0), min(x_peak + 0.1 * L, L)
-        n = int(np.ceil((hi - lo) / (d / refine)))
-        parts.append(np.linspace(lo, hi, n + 1))
-    x = np.unique(np.concatenate(parts))
-    keep = np.concatenate(([True], np.diff(x) > 1e-12 * L))
-    return x[keep]
+    n0 = max(int(np.ceil(L0 / d - 1e-9)), 1) + 1
+    n2 = max(int(np.ceil(L2 / d - 1e-9)), 1) + 1
+    lo = max(x_peak - 0.1 * L, 0.0)
+    hi = min(x_peak + 0.1 * L, L)
+    n3 = int(np.ceil((hi - lo) / (d / refine))) + 1 if refine > 1 else 0
+    x = np.empty(n0 + n_body + 1 + n2 + n3)
+    k = _linspace(x, 0, -L0, 0.0, n0)
+    k = _linspace(x, k, 0.0, L, n_body + 1)
+    k = _linspace(x, k, L, L + L2, n2)
+    _linspace(x, k, lo, hi, n3)
+    x.sort()
+    out = np.empty_like(x)
+    out[0] = x[0]
+    m = 1
+    prev = x[0]     # the previous distinct node (np.unique), kept or not
+    for i in range(1, x.shape[0]):
+        if x[i] != prev:
+            if x[i] - prev > 1e-12 * L:
+                out[m] = x[i]
+                m += 1
+            prev = x[i]
+    return out[:m].copy()
+
+
+@kernel
+def _linspace(out, k, start, stop, num):
+    """``np.linspace(start, stop, num)`` written into out[k:k + num], its arithmetic exactly; the
+    next free index."""
+    div = num - 1
+    delta = stop - start
+    step = delta / div if div > 0 else 0.0
+    for i in range(num):
+        if div <= 0:
+            out[k + i] = i * delta + start
+        elif step == 0.0:
+            out[k + i] = i / div * delta + start
+        else:
+            out[k + i] = i * step + start
+    if num > 1:
+        out[k + num - 1] = stop
+    return k + num
 
 
 # --------------------------------------------------------------------------------------------

@@ -22,9 +22,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 
 from .geometry import FoldShape
+from .kernel import kernel
 from .params import GeometryParams, ParameterError, StructureParams
 
 
@@ -54,21 +57,53 @@ def mass_properties(shape: FoldShape, gp: GeometryParams, rho_tissue: float,
                     rotary_inertia: bool = False) -> MassProperties:
     """Integrate a(x) exactly (Gauss-Legendre on each parabola) for m, S and I.
 
-    With ``rotary_inertia`` I includes the in-plane term int a^3/3 dx (exact: degree 6 <= 15)."""
-    xg, wg = GAUSS_8
-    m = S = I = 0.0
-    for x_lo, x_hi, *_ in shape.pieces:
-        x = 0.5 * (x_hi - x_lo) * xg + 0.5 * (x_hi + x_lo)
-        w = 0.5 * (x_hi - x_lo) * wg
-        a = shape.a(x)
-        r = x - gp.L1
-        m += np.sum(w * a)
-        S += np.sum(w * a * r)
-        I += np.sum(w * a * r * r)
-        if rotary_inertia:
-            I += np.sum(w * a**3) / 3.0
+    With ``rotary_inertia`` I includes the in-plane term int a^3/3 dx (exact: degree 6 <= 15).
+    The integrals are ``shape_moments`` (one compiled call)."""
+    m, S, I = shape_moments(shape.pieces, gp.L1, GAUSS_8[0], GAUSS_8[1], rotary_inertia)
     f = rho_tissue * gp.h
     return MassProperties(f * m, f * S, f * I)
+
+
+@kernel
+def pairwise_sum8(v):
+    """The sum of 8 numbers in the order of numpy's pairwise summation (``np.sum`` of 8 float64:
+    eight partial sums added as a tree), so compiled and numpy sums agree to the last bit."""
+    return ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]))
+
+
+@kernel
+def shape_moments(pieces, L1, xg, wg, rotary):
+    """(int a dx, int a (x - L1) dx, int a (x - L1)^2 dx (+ int a^3/3 dx if ``rotary``)) over the
+    pieces (rows x_lo, x_hi, A, B, C) by the 8-point Gauss-Legendre rule (nodes xg, weights wg on
+    [-1, 1]) [m^2, m^3, m^4]: the numbers of the numpy expressions FoldShape.a and np.sum of
+    8 terms give, operation for operation (``tests/test_structure.py`` compares them)."""
+    m = 0.0
+    S = 0.0
+    I = 0.0
+    ta = np.empty(8)
+    ts = np.empty(8)
+    ti = np.empty(8)
+    tr = np.empty(8)
+    x_split = pieces[1, 0]
+    for k in range(pieces.shape[0]):
+        x_lo, x_hi = pieces[k, 0], pieces[k, 1]
+        half, mid = 0.5 * (x_hi - x_lo), 0.5 * (x_hi + x_lo)
+        for i in range(8):
+            x = half * xg[i] + mid
+            w = half * wg[i]
+            p = 0 if x < x_split else 1
+            a = pieces[p, 2] * (x * x) + pieces[p, 3] * x + pieces[p, 4]
+            r = x - L1
+            ta[i] = w * a
+            ts[i] = ta[i] * r
+            ti[i] = ts[i] * r
+            tr[i] = w * math.pow(a, 3.0)
+        m += pairwise_sum8(ta)
+        S += pairwise_sum8(ts)
+        I += pairwise_sum8(ti)
+        if rotary:
+            I += pairwise_sum8(tr) / 3.0
+    return m, S, I
 
 
 def spring_matrix(k1: float, k2: float, l: float) -> np.ndarray:
