@@ -43,13 +43,14 @@ from __future__ import annotations
 import numpy as np
 
 from ..physics.model import Model
+from ..physics.model_batch import stack, steady_rates
 from ..physics.perturbed import perturbed_model
 from ..physics.params import ParameterError
 from . import airways
 from .sensitivity_common import (CONTINUOUS, DIFFERENCES, FALLBACK, STENCILS, applicable_names,  # noqa: F401
                                  apply_stencil as _apply, critical_eigen, critical_point, eig_derivative as _eig_derivative,
-                                 directions, entry as _entry, matrix_vector, observables, observables_gradient,
-                                 rate_and_observables, resolve_names, stencil as _stencil,
+                                 directions, entry as _entry, matrix_vector, observables, observables_gradient, observed,
+                                 product, rate_and_observables, resolve_names, stencil as _stencil,
                                  step_size)
 
 
@@ -139,7 +140,9 @@ def _hopf_sensitivities(model: Model, result, names, difference: str, rel_step: 
     equilibrium linearised in x, y(x + k h) = y + k h y_x with y_x = -A^-1 df/dx (df/dx at the
     fixed critical state): no equilibrium is solved again, and the linearisation's error is O(h^2)
     in the differences, the order of the central stencil (docs/sensitivity.md).  The outputs
-    likewise: d obs/dx = (partial at the fixed state) + (d obs/dy) y_x."""
+    likewise: d obs/dx = (partial at the fixed state) + (d obs/dy) y_x.  Every stencil's models are
+    built first; their rates at y, then their products A v at y + k h y_x, are two compiled calls
+    for all of them (``physics.model_batch``: the numbers of one call per model)."""
     y, A = _state_and_matrix(model, drive, y0)
     lam, v, w = critical_eigen(A)
     S = airways.state_scales(model, drive)
@@ -147,41 +150,56 @@ def _hopf_sensitivities(model: Model, result, names, difference: str, rel_step: 
     A_inv = np.linalg.inv(A)
     dirs = directions(v, S)
     G = observables_gradient(model, y, drive, S)
-    base = (model, drive, *rate_and_observables(model, y, drive))
-    Av0 = {}        # the critical point's own A v, shared by every stencil through it
-
-    def derivative(evaluate, h):
-        """(lambda_x, d outputs/dx) of the stencil whose point k is evaluate(k) = (model, drive)."""
-        def point(k):
-            m, d = evaluate(k)
-            return (m, d, *rate_and_observables(m, y, d))
-        st = _stencil(point, base, difference)
-        y_x = -A_inv @ _apply(st, lambda r: r[2], h)      # the equilibrium's dy/dx
-        Av = {}
-        for k, r in st[0].items():
-            if k == 0 and 0 not in Av0:
-                Av0[0] = matrix_vector(model, y, drive, dirs)
-            Av[k] = Av0[0] if k == 0 else matrix_vector(r[0], y + k * h * y_x, r[1], dirs)
-        lam_x = complex(np.conj(w) @ _apply((Av, st[1]), lambda a: a, h) / wv)
-        return lam_x, _apply(st, lambda r: r[3], h) + G @ y_x
-
+    base = (model, drive)
     hd = rel_step * drive
-    lam_d, obs_d = derivative(lambda k: (model, drive + k * hd), hd)
-    kind_flutter = result.kind == "flutter"
+    plans = [("drive", hd, _stencil(lambda k: (model, drive + k * hd), base, difference))]
     out = {}
     for name in names:
         h = step_size(model.params, name, rel_step)
         theta = float(model.params.get(name))
         try:
-            lam_t, obs_t = derivative(lambda k: (perturbed_model(model, name, theta + k * h), drive), h)
+            plans.append((name, h, _stencil(lambda k: (perturbed_model(model, name, theta + k * h), drive), base,
+                                            difference)))
         except (ParameterError, np.linalg.LinAlgError) as exc:
             out[name] = _entry(model, name, np.nan, (np.nan, np.nan), np.nan, result.U0_crit, note=str(exc))
+    models = {id(model): model}     # every model of every stencil, once, the critical one first
+    points = [base] + [p for _, _, (vals, _) in plans for k, p in vals.items() if k != 0]
+    for m, _ in points:
+        models.setdefault(id(m), m)
+    order = {key: i for i, key in enumerate(models)}
+    stacked = stack(list(models.values()))
+    rates, psub = steady_rates(stacked, [order[id(m)] for m, _ in points], np.tile(y, (len(points), 1)),
+                               [d for _, d in points])
+    evals = iter([(m, d, rates[i], observed(m, y, d, psub[i])) for i, (m, d) in enumerate(points)])
+    base_eval = next(evals)
+    # the products A v: at the critical point (k = 0, shared), then at y + k h y_x for each stencil point
+    rows, index, drives, stencils = [y + dirs[0]], [0] * 4, [drive] * 4, []
+    for _, h, (vals, wts) in plans:
+        st = ({k: base_eval if k == 0 else next(evals) for k in vals}, wts)
+        y_x = -A_inv @ _apply(st, lambda r: r[2], h)      # the equilibrium's dy/dx
+        stencils.append((st, y_x, len(rows)))
+        for k, r in st[0].items():
+            if k != 0:
+                rows.append(y + k * h * y_x + dirs[0])
+                index += [order[id(r[0])]] * 4
+                drives += [r[1]] * 4
+    F = steady_rates(stacked, index, np.concatenate(rows), drives)[0]
+    lam_d = obs_d = None
+    for (name, h, _), (st, y_x, row) in zip(plans, stencils):
+        Av = {}
+        for k in st[0]:
+            Av[k] = product(F[0:4], dirs) if k == 0 else product(F[4 * row:4 * row + 4], dirs)
+            row += k != 0
+        lam_x = complex(np.conj(w) @ _apply((Av, st[1]), lambda a: a, h) / wv)
+        obs_x = _apply(st, lambda r: r[3], h) + G @ y_x
+        if name == "drive":
+            lam_d, obs_d = lam_x, obs_x
             continue
-        dd = -lam_t.real / lam_d.real
-        out[name] = _entry(model, name, dd, obs_t + obs_d * dd,     # a divergence has no frequency
-                           (lam_t.imag + lam_d.imag * dd) / (2 * np.pi) if kind_flutter else np.nan,
+        dd = -lam_x.real / lam_d.real
+        out[name] = _entry(model, name, dd, obs_x + obs_d * dd,     # a divergence has no frequency
+                           (lam_x.imag + lam_d.imag * dd) / (2 * np.pi) if result.kind == "flutter" else np.nan,
                            result.U0_crit)
-    return out
+    return {name: out[name] for name in names}
 
 
 def _obs(r):

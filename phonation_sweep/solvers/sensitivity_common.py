@@ -79,12 +79,17 @@ def rate_and_observables(model: Model, y, drive: float) -> tuple[np.ndarray, np.
     """(the open-glottis rate dy/dt, ``observables``) at the state y and the drive, from one kernel
     call."""
     dy, P_sub = model.steady_rate(y, drive)
+    return dy, observed(model, y, drive, P_sub)
+
+
+def observed(model: Model, y, drive: float, P_sub: float) -> np.ndarray:
+    """``observables`` from the P_sub [Pa] of ``Model.steady_rate`` at the state y and the drive."""
     if model.inlet == "pressure":
         U0 = y[4] / model.flow_factor
         P_sub = drive - 2 * model.params.geometry.h * model.params.airways.R_sub * y[4]
     else:
         U0 = drive
-    return dy, np.array([U0, P_sub], dtype=float)
+    return np.array([U0, P_sub], dtype=float)
 
 
 def observables_gradient(model: Model, y, drive: float, scales) -> np.ndarray:
@@ -204,6 +209,10 @@ def matrix_vector(model: Model, y, drive: float, dirs) -> np.ndarray:
     drive, for the complex vector v of ``dirs = directions(v, ...)``: central differences along
     Re v and Im v, the four states in one compiled ``Model.rates`` call (a third of
     ``airways.jacobian``'s cost for the product an eigenvalue derivative needs)."""
-    F = model.rates(y + dirs[0], drive, phase=1)
+    return product(model.rates(y + dirs[0], drive, phase=1), dirs)
+
+
+def product(F, dirs) -> np.ndarray:
+    """A v from the open-glottis rates F (4, n) at the states y + dirs[0] (``matrix_vector``)."""
     d = (F[:2] - F[2:]) * dirs[1][:, None]
     return d[0] + 1j * d[1]

@@ -1,0 +1,72 @@
+"""The rates of many models at many states in one compiled call.
+
+A finite difference over every parameter evaluates the right-hand side of some forty nearby models
+(``physics/perturbed.py``) at a few states each; one ``Model.steady_rate`` or ``Model.rates`` call
+per model and state costs more in Python and numba's dispatch than in the kernel itself.
+``steady_rates(stack(models), index, Y, drive)`` takes the models' arrays stacked (grids padded to the
+longest; the kernel reads only a grid's own nodes) and evaluates every row (model index, state, drive) with the same
+compiled ``model.evaluate``: the rate is ``Model.steady_rate``'s, and the subglottal pressure, bit for
+bit (``tests/test_model_batch.py``).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .flow import R_OPEN, R_PSUB0
+from .kernel import kernel
+from .model import AW_INLET, D_PSUB, D_SIZE, Model, evaluate
+
+
+@kernel
+def _rows_of_models(Y, drive, index, phase, QF, PS, FL, X, NX, A_REST, PHI, PHI_INT, COEF, M, B, K, CT, AW,
+                    dy_out, psub_out):
+    """For each row i: ``evaluate`` at t = 0 for the state Y[i], the steady drive drive[i] and the
+    model index[i] of the stacked arrays (grid j: its first NX[j] nodes), the rate into dy_out[i]
+    and Model.steady_rate's P_sub into psub_out[i]."""
+    n_grid = X.shape[1]
+    res = np.zeros(D_SIZE)
+    Hbuf = np.empty(n_grid)
+    pbuf = np.empty((4, n_grid))
+    dy = np.empty(Y.shape[1])
+    for i in range(Y.shape[0]):
+        j = index[i]
+        n = NX[j]
+        m = (FL[j], X[j, :n], A_REST[j, :n], PHI[j], PHI_INT[j], COEF[j], M[j], B[j], K[j], CT[j], AW[j])
+        res[:] = 0.0
+        evaluate(Y[i], 0.0, drive[i], 0.0, QF[j], PS[j, 0], PS[j, 1], phase, m, res, Hbuf, pbuf, dy)
+        for k in range(dy.shape[0]):
+            dy_out[i, k] = dy[k]
+        psub_out[i] = res[R_PSUB0] if (AW[j][AW_INLET] == 0.0 or res[R_OPEN] != 0.0) else res[D_PSUB]
+
+
+def stack(models) -> tuple:
+    """The arrays of ``models`` stacked along a first axis (the grids padded with zeros to the longest)
+    in the order ``_rows_of_models`` takes them after ``phase``."""
+    n = max(m.geometry.x.shape[0] for m in models)
+
+    def grid(get, rows):
+        out = np.zeros((len(models), rows, n)) if rows else np.zeros((len(models), n))
+        for k, m in enumerate(models):
+            a = get(m.geometry)
+            out[k, ..., :a.shape[-1]] = a
+        return out
+    return (np.array([m.flow_factor for m in models]), np.array([m.static_psub_coef for m in models], dtype=float),
+            np.array([m.fl for m in models]), grid(lambda g: g.x, 0),
+            np.array([m.geometry.x.shape[0] for m in models], dtype=np.int64),
+            grid(lambda g: g.a_rest, 0), grid(lambda g: g.phi, 2), grid(lambda g: g.Phi, 2),
+            np.array([m.geometry.coef for m in models]), np.array([m.structure.M for m in models]),
+            np.array([m.structure.B for m in models]), np.array([m.structure.K for m in models]),
+            np.array([m.ct for m in models]), np.array([m.aw for m in models]))
+
+
+def steady_rates(stacked: tuple, index, Y, drive, phase: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """(rates (k, n_state), P_sub (k,) [Pa]) of the rows i: model index[i] of ``stacked`` (= stack(models))
+    at the state Y[i] and the steady drive drive[i] (U0 [m/s], or P_lung [Pa]) in the phase
+    ``phase`` (1: open): ``Model.steady_rate`` for phase 1 and ``Model.rates`` (rate only)
+    otherwise, in one compiled call for all rows.  The models share one inlet (one state length)."""
+    Y = np.ascontiguousarray(Y, dtype=float)
+    dy = np.empty_like(Y)
+    psub = np.empty(Y.shape[0])
+    _rows_of_models(Y, np.ascontiguousarray(drive, dtype=float), np.ascontiguousarray(index, dtype=np.int64),
+                    phase, *stacked, dy, psub)
+    return dy, psub
