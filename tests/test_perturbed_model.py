@@ -6,7 +6,7 @@ import pytest
 
 from phonation_sweep.physics.model import Model
 from phonation_sweep.physics.params import ParameterError
-from phonation_sweep.physics.perturbed import perturbed_model, perturbed_params
+from phonation_sweep.physics.perturbed import GROUP, perturbed_model, perturbed_params
 from phonation_sweep.physics.presets import get_preset
 from phonation_sweep.solvers.sensitivity_common import CONTINUOUS, step_size
 
@@ -56,3 +56,27 @@ def test_out_of_range_is_the_error_of_with_overrides(name, value):
     with pytest.raises(ParameterError) as got:
         perturbed_params(params, name, value)
     assert str(got.value) == str(ref.value) and "\n" not in str(got.value)
+
+
+@pytest.mark.parametrize("inlet", ["flow", "cavity"])
+def test_pending_static_pressures_computed_together_are_those_of_from_params(inlet):
+    """perturbed_model(..., pending) + complete_static_psub (one compiled call for all): the same
+    models as from_params, static_psub_coef included, bit for bit."""
+    from phonation_sweep.physics.perturbed import complete_static_psub
+    params = get_preset("sidlof2005").with_overrides({"inlet": inlet})
+    base = Model.from_params(params)
+    pending, got, ref = [], [], []
+    for name in CONTINUOUS:
+        if name in ("E", "poisson"):
+            continue
+        x = float(params.get(name)) + 10 * step_size(params, name, 1e-3)
+        got.append(perturbed_model(base, name, x, pending))
+        ref.append(Model.from_params(params.with_overrides({name: x})))
+    moves_flow = [n for n in CONTINUOUS if n not in ("E", "poisson") and GROUP[n] not in ("structure", "contact")]
+    assert len(pending) == (len(moves_flow) if inlet == "flow" else 0)   # the airway inlets have none
+    complete_static_psub(pending)
+    assert not pending
+    for g, r in zip(got, ref):
+        assert g.static_psub_coef == r.static_psub_coef
+        for key, arr in _arrays(r).items():
+            np.testing.assert_array_equal(_arrays(g)[key], arr, err_msg=key)

@@ -206,6 +206,13 @@ def _structure(gp, sp) -> Structure:
     return Structure.build(FoldShape.from_params(gp), gp, sp)
 
 
+def static_psub_coefficients(p1: float, p2: float) -> tuple[float, float]:
+    """(c2, c1) of the steady subglottal pressure at rest c2 U0^2 + c1 U0 [Pa] from its values p1,
+    p2 at U0 = 1 and 2 m/s (``Model.steady_rate`` of the state at rest, static_psub_coef (0, 0))."""
+    c2 = (p2 - 2 * p1) / 2.0
+    return (c2, p1 - c2)
+
+
 @dataclass(frozen=True)
 class Model:
     """One parameter set assembled for the solvers (all arrays SI)."""
@@ -267,10 +274,8 @@ class Model:
         if ap.inlet == "flow":
             if static_psub_coef is None:
                 # steady subglottal pressure at rest is c2 U0^2 + c1 U0 (Bernoulli + Poiseuille)
-                p1 = model.steady_rate(np.zeros(4), 1.0)[1]
-                p2 = model.steady_rate(np.zeros(4), 2.0)[1]
-                c2 = (p2 - 2 * p1) / 2.0
-                static_psub_coef = (c2, p1 - c2)
+                static_psub_coef = static_psub_coefficients(model.steady_rate(np.zeros(4), 1.0)[1],
+                                                            model.steady_rate(np.zeros(4), 2.0)[1])
             object.__setattr__(model, "static_psub_coef", static_psub_coef)
         return model
 

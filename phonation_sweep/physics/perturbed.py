@@ -19,7 +19,10 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from .model import Model, _geometry, _structure
+import numpy as np
+
+from .model import Model, _geometry, _structure, static_psub_coefficients
+from .model_batch import stack, steady_rates
 from .params import ModelParams
 from .structure import Structure
 
@@ -52,9 +55,13 @@ def perturbed_params(params: ModelParams, name: str, value: float) -> ModelParam
     return new
 
 
-def perturbed_model(model: Model, name: str, value: float) -> Model:
+def perturbed_model(model: Model, name: str, value: float, pending: list | None = None) -> Model:
     """The model of ``model``'s parameters with ``name`` = value [SI], its geometry and structure
-    reused where the step changes neither (module docstring); ParameterError out of range."""
+    reused where the step changes neither (module docstring); ParameterError out of range.
+
+    ``pending``, a list: a model whose static_psub_coef must be computed (flow inlet) is built with
+    (0, 0) in its place and appended, for ``complete_static_psub(pending)`` to compute them all in
+    one compiled call before the models are used."""
     params = perturbed_params(model.params, name, value)
     group = GROUP.get(name)
     num = params.numerics
@@ -71,4 +78,22 @@ def perturbed_model(model: Model, name: str, value: float) -> Model:
     else:
         st = model.structure
     # the steady flow at rest (static_psub_coef) sees neither the structure nor the contact
-    return Model.assemble(params, geo, st, model.static_psub_coef if group in ("structure", "contact") else None)
+    keep = model.static_psub_coef if group in ("structure", "contact") else None
+    if keep is None and pending is not None and params.airways.inlet == "flow":
+        new = Model.assemble(params, geo, st, (0.0, 0.0))
+        pending.append(new)
+        return new
+    return Model.assemble(params, geo, st, keep)
+
+
+def complete_static_psub(pending: list) -> None:
+    """Set the static_psub_coef of the models ``perturbed_model`` left pending: Model.assemble's
+    steady pressures at rest (U0 = 1, 2 m/s), for all of them in one compiled call (the same
+    numbers, ``physics.model_batch``)."""
+    if not pending:
+        return
+    n = len(pending)
+    p = steady_rates(stack(pending), np.repeat(np.arange(n), 2), np.zeros((2 * n, 4)), np.tile([1.0, 2.0], n))[1]
+    for k, m in enumerate(pending):
+        object.__setattr__(m, "static_psub_coef", static_psub_coefficients(float(p[2 * k]), float(p[2 * k + 1])))
+    pending.clear()

@@ -44,7 +44,7 @@ import numpy as np
 
 from ..physics.model import Model
 from ..physics.model_batch import stack, steady_rates
-from ..physics.perturbed import perturbed_model
+from ..physics.perturbed import complete_static_psub, perturbed_model
 from ..physics.params import ParameterError
 from . import airways
 from .sensitivity_common import (CONTINUOUS, DIFFERENCES, FALLBACK, STENCILS, applicable_names,  # noqa: F401
@@ -154,14 +154,16 @@ def _hopf_sensitivities(model: Model, result, names, difference: str, rel_step: 
     hd = rel_step * drive
     plans = [("drive", hd, _stencil(lambda k: (model, drive + k * hd), base, difference))]
     out = {}
+    pending = []        # models whose steady pressure at rest is computed for all at once
     for name in names:
         h = step_size(model.params, name, rel_step)
         theta = float(model.params.get(name))
         try:
-            plans.append((name, h, _stencil(lambda k: (perturbed_model(model, name, theta + k * h), drive), base,
-                                            difference)))
+            plans.append((name, h, _stencil(lambda k: (perturbed_model(model, name, theta + k * h, pending), drive),
+                                            base, difference)))
         except (ParameterError, np.linalg.LinAlgError) as exc:
             out[name] = _entry(model, name, np.nan, (np.nan, np.nan), np.nan, result.U0_crit, note=str(exc))
+    complete_static_psub(pending)
     models = {id(model): model}     # every model of every stencil, once, the critical one first
     points = [base] + [p for _, _, (vals, _) in plans for k, p in vals.items() if k != 0]
     for m, _ in points:
