@@ -80,3 +80,16 @@ def test_pending_static_pressures_computed_together_are_those_of_from_params(inl
         assert g.static_psub_coef == r.static_psub_coef
         for key, arr in _arrays(r).items():
             np.testing.assert_array_equal(_arrays(g)[key], arr, err_msg=key)
+
+
+def test_parameter_groups_have_no_post_init():
+    """perturbed._replaced copies a group's fields with one changed instead of dataclasses.replace:
+    the same object only while the groups' __init__ does nothing but assign the fields."""
+    from dataclasses import replace
+    from phonation_sweep.physics.perturbed import _replaced
+    params = get_preset("sidlof2005")
+    for group in ("geometry", "structure", "fluid", "contact", "numerics", "airways"):
+        part = getattr(params, group)
+        assert not hasattr(type(part), "__post_init__"), group
+    assert not hasattr(type(params), "__post_init__")
+    assert _replaced(params.fluid, "eta", 2.0) == replace(params.fluid, eta=2.0)

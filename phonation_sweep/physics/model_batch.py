@@ -18,11 +18,11 @@ from .model import AW_INLET, D_PSUB, D_SIZE, Model, evaluate
 
 
 @kernel
-def _rows_of_models(Y, drive, index, phase, QF, PS, FL, X, NX, A_REST, PHI, PHI_INT, COEF, M, B, K, CT, AW,
+def _rows_of_models(Y, drive, index, phase, QF, PS, FL, M, B, K, CT, AW, GEO, X, NX, A_REST, PHI, PHI_INT, COEF,
                     dy_out, psub_out):
     """For each row i: ``evaluate`` at t = 0 for the state Y[i], the steady drive drive[i] and the
-    model index[i] of the stacked arrays (grid j: its first NX[j] nodes), the rate into dy_out[i]
-    and Model.steady_rate's P_sub into psub_out[i]."""
+    model j = index[i] of the stacked arrays (its channel the stacked geometry GEO[j]: the first NX
+    nodes of its grid), the rate into dy_out[i] and Model.steady_rate's P_sub into psub_out[i]."""
     n_grid = X.shape[1]
     res = np.zeros(D_SIZE)
     Hbuf = np.empty(n_grid)
@@ -30,8 +30,9 @@ def _rows_of_models(Y, drive, index, phase, QF, PS, FL, X, NX, A_REST, PHI, PHI_
     dy = np.empty(Y.shape[1])
     for i in range(Y.shape[0]):
         j = index[i]
-        n = NX[j]
-        m = (FL[j], X[j, :n], A_REST[j, :n], PHI[j], PHI_INT[j], COEF[j], M[j], B[j], K[j], CT[j], AW[j])
+        g = GEO[j]
+        n = NX[g]
+        m = (FL[j], X[g, :n], A_REST[g, :n], PHI[g], PHI_INT[g], COEF[g], M[j], B[j], K[j], CT[j], AW[j])
         res[:] = 0.0
         evaluate(Y[i], 0.0, drive[i], 0.0, QF[j], PS[j, 0], PS[j, 1], phase, m, res, Hbuf, pbuf, dy)
         for k in range(dy.shape[0]):
@@ -40,23 +41,30 @@ def _rows_of_models(Y, drive, index, phase, QF, PS, FL, X, NX, A_REST, PHI, PHI_
 
 
 def stack(models) -> tuple:
-    """The arrays of ``models`` stacked along a first axis (the grids padded with zeros to the longest)
-    in the order ``_rows_of_models`` takes them after ``phase``."""
-    n = max(m.geometry.x.shape[0] for m in models)
+    """The arrays of ``models`` stacked along a first axis, in the order ``_rows_of_models`` takes
+    them after ``phase``: per model, then their distinct channel geometries (most steps keep the
+    model's own) with each model's geometry row, the grids padded with zeros to the longest."""
+    geos = {}
+    for m in models:
+        geos.setdefault(id(m.geometry), m.geometry)
+    row = {key: i for i, key in enumerate(geos)}
+    geos = list(geos.values())
+    n = max(g.x.shape[0] for g in geos)
 
     def grid(get, rows):
-        out = np.zeros((len(models), rows, n)) if rows else np.zeros((len(models), n))
-        for k, m in enumerate(models):
-            a = get(m.geometry)
+        out = np.zeros((len(geos), rows, n)) if rows else np.zeros((len(geos), n))
+        for k, g in enumerate(geos):
+            a = get(g)
             out[k, ..., :a.shape[-1]] = a
         return out
     return (np.array([m.flow_factor for m in models]), np.array([m.static_psub_coef for m in models], dtype=float),
-            np.array([m.fl for m in models]), grid(lambda g: g.x, 0),
-            np.array([m.geometry.x.shape[0] for m in models], dtype=np.int64),
-            grid(lambda g: g.a_rest, 0), grid(lambda g: g.phi, 2), grid(lambda g: g.Phi, 2),
-            np.array([m.geometry.coef for m in models]), np.array([m.structure.M for m in models]),
+            np.array([m.fl for m in models]), np.array([m.structure.M for m in models]),
             np.array([m.structure.B for m in models]), np.array([m.structure.K for m in models]),
-            np.array([m.ct for m in models]), np.array([m.aw for m in models]))
+            np.array([m.ct for m in models]), np.array([m.aw for m in models]),
+            np.array([row[id(m.geometry)] for m in models], dtype=np.int64),
+            grid(lambda g: g.x, 0), np.array([g.x.shape[0] for g in geos], dtype=np.int64),
+            grid(lambda g: g.a_rest, 0), grid(lambda g: g.phi, 2), grid(lambda g: g.Phi, 2),
+            np.array([g.coef for g in geos]))
 
 
 def steady_rates(stacked: tuple, index, Y, drive, phase: int = 1) -> tuple[np.ndarray, np.ndarray]:

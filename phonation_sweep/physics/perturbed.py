@@ -47,11 +47,21 @@ def perturbed_params(params: ModelParams, name: str, value: float) -> ModelParam
     group = GROUP.get(name)
     if group is None or not isinstance(getattr(getattr(params, group), name), float):
         return params.with_overrides({name: value})
-    part = replace(getattr(params, group), **{name: float(value)})
+    part = _replaced(getattr(params, group), name, float(value))
     part.validate()
-    new = replace(params, **{group: part})
+    new = _replaced(params, group, part)
     if name in CROSS_CHECKED:
         new.validate()
+    return new
+
+
+def _replaced(obj, name: str, value):
+    """``dataclasses.replace(obj, **{name: value})`` for the frozen parameter dataclasses (fields
+    only, no __post_init__): the instance's fields copied with one changed, without replace's
+    keyword __init__ (a sensitivity call builds some forty parameter sets)."""
+    new = object.__new__(type(obj))
+    new.__dict__.update(obj.__dict__)
+    object.__setattr__(new, name, value)
     return new
 
 

@@ -42,6 +42,14 @@ class MassProperties:
         """Mass matrix M in V = [V1, V2]."""
         return np.array([[self.I, self.S], [self.S, self.m]])
 
+    def det(self) -> float:
+        """det M [kg^2 m^2] (numpy's, computed once: every spring tuning on these masses asks)."""
+        d = self.__dict__.get("_det")
+        if d is None:
+            d = np.linalg.det(self.matrix())
+            object.__setattr__(self, "_det", d)     # a cache, not a field: eq and repr ignore it
+        return d
+
     def three_masses(self, l: float) -> tuple[float, float, float]:
         """Equivalent point masses (m1 at L1 - l, m2 at L1 + l, m3 at L1) [kg]."""
         r = self.I / l**2
@@ -119,8 +127,7 @@ def tune_springs(mp: MassProperties, l: float, f1: float, f2: float) -> tuple[fl
     4 l^2 k1 k2 = w1^2 w2^2 det M, a quadratic in k1.  Of its two roots the one with the stiffer
     upstream spring (k1 >= k2) is taken (reconstructed choice; the other mirrors the mode shapes).
     """
-    M = mp.matrix()
-    detM = np.linalg.det(M)
+    detM = mp.det()
     lam1, lam2 = (2 * np.pi * f1) ** 2, (2 * np.pi * f2) ** 2
     alpha = l * l * mp.m + 2 * mp.S * l + mp.I
     beta = l * l * mp.m - 2 * mp.S * l + mp.I
@@ -142,8 +149,7 @@ def tune_springs(mp: MassProperties, l: float, f1: float, f2: float) -> tuple[fl
 
 def min_frequency_ratio(mp: MassProperties, l: float) -> float:
     """Smallest f2/f1 that two springs at L1 -+ l can produce for these masses."""
-    M = mp.matrix()
-    detM = np.linalg.det(M)
+    detM = mp.det()
     alpha = l * l * mp.m + 2 * mp.S * l + mp.I
     beta = l * l * mp.m - 2 * mp.S * l + mp.I
     # real roots need, with r = lam2/lam1 >= 1: (1 + r)^2 / r >= alpha beta / (l^2 detM) = q

@@ -185,12 +185,12 @@ def _hopf_sensitivities(model: Model, result, names, difference: str, rel_step: 
                 rows.append(y + k * h * y_x + dirs[0])
                 index += [order[id(r[0])]] * 4
                 drives += [r[1]] * 4
-    F = steady_rates(stacked, index, np.concatenate(rows), drives)[0]
+    products = product(steady_rates(stacked, index, np.concatenate(rows), drives)[0], dirs)
     lam_d = obs_d = None
     for (name, h, _), (st, y_x, row) in zip(plans, stencils):
         Av = {}
         for k in st[0]:
-            Av[k] = product(F[0:4], dirs) if k == 0 else product(F[4 * row:4 * row + 4], dirs)
+            Av[k] = products[0] if k == 0 else products[row]
             row += k != 0
         lam_x = complex(np.conj(w) @ _apply((Av, st[1]), lambda a: a, h) / wv)
         obs_x = _apply(st, lambda r: r[3], h) + G @ y_x

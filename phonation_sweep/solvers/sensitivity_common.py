@@ -209,10 +209,12 @@ def matrix_vector(model: Model, y, drive: float, dirs) -> np.ndarray:
     drive, for the complex vector v of ``dirs = directions(v, ...)``: central differences along
     Re v and Im v, the four states in one compiled ``Model.rates`` call (a third of
     ``airways.jacobian``'s cost for the product an eigenvalue derivative needs)."""
-    return product(model.rates(y + dirs[0], drive, phase=1), dirs)
+    return product(model.rates(y + dirs[0], drive, phase=1), dirs)[0]
 
 
 def product(F, dirs) -> np.ndarray:
-    """A v from the open-glottis rates F (4, n) at the states y + dirs[0] (``matrix_vector``)."""
-    d = (F[:2] - F[2:]) * dirs[1][:, None]
-    return d[0] + 1j * d[1]
+    """The products A v (k, n) from the open-glottis rates F (4 k, n): k blocks of four rows at the
+    states y + dirs[0] (``matrix_vector``'s differences, for k states y at once)."""
+    F = F.reshape(-1, 4, F.shape[-1])
+    d = (F[:, :2] - F[:, 2:]) * dirs[1][:, None]
+    return d[:, 0] + 1j * d[:, 1]
