@@ -71,3 +71,19 @@ def test_figures_have_labelled_axes():
     ds.attrs.update(method="morris", n_evaluations=6, conf_level=0.95)
     axes = screening_figure(ds).axes
     assert "[m/s]" in axes[0].get_ylabel() and axes[-1].get_xlabel() == "parameter"
+
+
+def test_sweep_point_with_sensitivities_computes_no_mode_description():
+    """A sweep point asks find_threshold(..., mode=False) (the cube stores no critical mode): with
+    sensitivities too, the search leaves the mode description out (it cost as much as the
+    search), and the point's threshold and derivatives are those of find_threshold."""
+    from phonation_sweep.sweeps.sweep import evaluate_point
+    study = parse_study(RAW)
+    values = {"eta": 2.0, "gap": 0.3e-3}
+    out = evaluate_point(study, values)
+    assert set(out["extra"]) == {"sensitivities"}
+    ref = find_threshold(study.params_at(values), **study.threshold.kwargs())
+    assert "amplitude_ratio_w2_w1" in ref.extra               # what the point leaves out
+    assert out["U0_crit"] == ref.U0_crit
+    for name in ("eta", "gap", "f2"):
+        assert out[f"dU0_crit_d{name}"] == ref.extra["sensitivities"][name]["dU0_crit"]

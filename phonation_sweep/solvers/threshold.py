@@ -195,8 +195,8 @@ def find_threshold(params: ModelParams | Model, U0_range=(0.01, 10.0), tol: floa
     model = params if isinstance(params, Model) else Model.from_params(params)
     if sensitivities is not None:
         from .sensitivity import with_sensitivities
-        return with_sensitivities(model, sensitivities, lambda: find_threshold(
-            model, U0_range, tol, criticality, scan_step, P_lung_range))
+        return with_sensitivities(model, sensitivities, lambda: find_threshold(   # a sweep's mode=False holds
+            model, U0_range, tol, criticality, scan_step, P_lung_range, search=search, mode=mode))
     if model.inlet != "flow":
         return _find_airways(model, (lo, hi), tol, criticality, scan_step, P_lung_range)
     sc = _scales(model)
