@@ -87,3 +87,19 @@ def test_sweep_point_with_sensitivities_computes_no_mode_description():
     assert out["U0_crit"] == ref.U0_crit
     for name in ("eta", "gap", "f2"):
         assert out[f"dU0_crit_d{name}"] == ref.extra["sensitivities"][name]["dU0_crit"]
+
+
+@pytest.mark.parametrize("inlet", ["flow", "cavity"])
+def test_result_dict_is_the_dataclass_copy(inlet):
+    """ThresholdResult.to_dict copies ``extra`` (mode description, sensitivities, y_eq) as
+    dataclasses.asdict does, without asdict's cost: equal dicts, no object shared with the result."""
+    from dataclasses import asdict
+    from phonation_sweep.physics.presets import get_preset
+    r = find_threshold(get_preset("sidlof2005").with_overrides({"inlet": inlet}), criticality="none",
+                       sensitivities=["eta", "gap"])
+    ref = {**asdict(r), "U0_range": list(r.U0_range), "P_lung_range": list(r.P_lung_range), "V_eq": list(r.V_eq)}
+    got = r.to_dict()
+    assert got.keys() == ref.keys() and len(got["extra"]) > 1
+    for key in got:
+        np.testing.assert_equal(got[key], ref[key], err_msg=key)
+    assert got["extra"]["sensitivities"]["eta"] is not r.extra["sensitivities"]["eta"]

@@ -19,6 +19,7 @@ and offset velocities (hysteresis).
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -139,11 +140,10 @@ class ThresholdResult:
     P_lung_range: tuple = (float("nan"), float("nan"))
 
     def to_dict(self) -> dict:
-        if self.extra:      # nested: asdict's recursive copy
-            d = asdict(self)
-        else:               # a sweep's point (no mode description): asdict costs as much as a search
-            d = {f: getattr(self, f) for f in _RESULT_FIELDS}
-            d["extra"] = {}
+        # the fields, ``extra`` copied as asdict copies it (a sweep's point with sensitivities: asdict
+        # itself costs a few percent of the point)
+        d = {f: getattr(self, f) for f in _RESULT_FIELDS}
+        d["extra"] = _copied(self.extra)
         d["U0_range"] = list(self.U0_range)
         d["P_lung_range"] = list(self.P_lung_range)
         d["V_eq"] = list(self.V_eq)
@@ -151,6 +151,21 @@ class ThresholdResult:
 
 
 _RESULT_FIELDS = tuple(ThresholdResult.__dataclass_fields__)
+
+
+def _copied(value):
+    """A copy of ``value`` as ``dataclasses.asdict`` makes one of a field: dicts, lists and tuples
+    copied recursively, dataclasses as dicts, numbers and strings as they are, anything else deep-copied."""
+    if isinstance(value, dict):
+        return {k: _copied(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        items = [_copied(v) for v in value]
+        return type(value)(*items) if hasattr(value, "_fields") else type(value)(items)
+    if isinstance(value, (float, int, str, bool)) or value is None:
+        return value
+    if hasattr(type(value), "__dataclass_fields__"):
+        return asdict(value)
+    return copy.deepcopy(value)
 
 
 def find_threshold(params: ModelParams | Model, U0_range=(0.01, 10.0), tol: float = 1e-4,
