@@ -7,8 +7,8 @@ number the issue's target (<= 3x one threshold) refers to.  Each is timed twice,
 CPU-time clock of this process (``time.process_time``: what the work costs, the ratio quoted) and
 on the wall clock (which, on a loaded machine, also counts the time the process waits for a core,
 more of it for the longer task).  Beside it, the time spent assembling the perturbed models
-(``physics.perturbed.perturbed_model`` at theta +- h, as the sensitivities build them, timed on its
-own).  Say the load (uptime) with it; ``--json`` prints the rows (``scripts/sensitivity_tables.py``
+(``physics.perturbed.perturbed_model`` at theta +- h and their steady pressures at rest in one call,
+as the sensitivities build them, timed on its own).  Say the load (uptime) with it; ``--json`` prints the rows (``scripts/sensitivity_tables.py``
 writes them into docs/sensitivity.md).  The ratios are for a parameter point whose models are
 built already (warm: the perturbed geometries and structures in ``Model.from_params``' caches, as
 from the second call on) and *cold* (caches emptied first, the threshold with its own model build:
@@ -19,7 +19,7 @@ import sys
 import time
 
 from phonation_sweep.physics.model import Model, _geometry, _structure
-from phonation_sweep.physics.perturbed import perturbed_model
+from phonation_sweep.physics.perturbed import complete_static_psub, perturbed_model
 from phonation_sweep.physics.presets import get_preset
 from phonation_sweep.solvers.sensitivity import threshold_sensitivities
 from phonation_sweep.solvers.sensitivity_common import STENCILS, step_size
@@ -47,16 +47,19 @@ def _best_pair(f, g, n, clock):
 
 
 def _builds(model, names, difference):
-    """Assemble every perturbed model the sensitivities of ``names`` take (the main stencil)."""
+    """Assemble every perturbed model the sensitivities of ``names`` take (the main stencil), as they
+    do: the steady pressures at rest of all of them in one call (``complete_static_psub``)."""
     rel = 1e-4 if difference == "forward" else 1e-3
+    pending = []
     for name in names:
         theta, h = float(model.params.get(name)), step_size(model.params, name, rel)
         for k in STENCILS[difference]:
             if k:
                 try:
-                    perturbed_model(model, name, theta + k * h)
+                    perturbed_model(model, name, theta + k * h, pending)
                 except ValueError:      # out of range (R_supra = 0 - h): the sensitivities step the other way
                     pass
+    complete_static_psub(pending)
 
 
 def _cold(fn):

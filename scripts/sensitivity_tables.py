@@ -162,7 +162,7 @@ def cost() -> str:
                  "(`time.process_time`, the work's cost); the wall times' ratio beside it also counts the waits for a "
                  "core, which on a loaded machine fall more on the longer task.  *Model assemblies alone*: "
                  "`physics.perturbed.perturbed_model` for the perturbed parameter sets (θ ± h) that the sensitivities "
-                 "build, timed on its own (warm).  *Cold*: the channel geometry and structure caches of "
+                 "build, with their steady pressures at rest in one compiled call as there, timed on its own (warm).  *Cold*: the channel geometry and structure caches of "
                  "`Model.from_params` emptied before each run, the threshold timed with its own `Model.from_params`: "
                  "the cost at a parameter point not met before (the first columns are warm: the perturbed models' "
                  "geometries and structures cached, as from the second call at a point on).  *Largest difference from central*: of dU0_crit, df_crit, dP_sub_crit "

@@ -9,6 +9,7 @@ import numpy as np
 import scipy.linalg
 
 from ..physics.model import Model
+from ..physics.model_batch import stack, steady_rates
 from ..physics.perturbed import perturbed_model
 from ..physics.params import PARAM_UNITS, ModelParams, ParameterError, inapplicable
 
@@ -93,12 +94,17 @@ def observed(model: Model, y, drive: float, P_sub: float) -> np.ndarray:
 
 
 def observables_gradient(model: Model, y, drive: float, scales) -> np.ndarray:
-    """d observables / d state (2, n_state) at y by central differences, steps 1e-3 of ``scales``."""
-    G = np.empty((2, y.shape[0]))
-    for j in range(y.shape[0]):
-        e = np.zeros(y.shape[0])
-        e[j] = 1e-3 * scales[j]
-        G[:, j] = (observables(model, y + e, drive) - observables(model, y - e, drive)) / (2 * e[j])
+    """d observables / d state (2, n_state) at y by central differences, steps 1e-3 of ``scales``
+    (the 2 n_state states in one compiled call, ``physics.model_batch``)."""
+    n = y.shape[0]
+    E = np.zeros((n, n))
+    for j in range(n):
+        E[j, j] = 1e-3 * scales[j]
+    Y = np.concatenate([y + E, y - E])
+    P_sub = steady_rates(stack([model]), np.zeros(2 * n, dtype=np.int64), Y, np.full(2 * n, drive))[1]
+    G = np.empty((2, n))
+    for j in range(n):
+        G[:, j] = (observed(model, Y[j], drive, P_sub[j]) - observed(model, Y[n + j], drive, P_sub[n + j])) / (2 * E[j, j])
     return G
 
 
