@@ -13,7 +13,9 @@ the model's own, and a structure or contact parameter also the steady pressure c
 flow at rest (``Model.static_psub_coef``).  Which fields a build reads is listed here
 (``CHANNEL_UNREAD``, ``STRUCTURE_UNREAD``, ``SPRINGS_ONLY``): the test's comparison with
 ``from_params`` fails if a build starts reading one of them.  Out of range: the same one-line
-ParameterError as ``with_overrides``.
+ParameterError as ``with_overrides``.  A caller building many models passes ``pending``: the steady
+pressures at rest of those that need them (two kernel calls each in ``Model.assemble``) are then
+computed for all of them in one compiled call (``complete_static_psub``, the same numbers).
 """
 from __future__ import annotations
 
