@@ -58,10 +58,12 @@ def test_out_of_range_is_the_error_of_with_overrides(name, value):
     assert str(got.value) == str(ref.value) and "\n" not in str(got.value)
 
 
-@pytest.mark.parametrize("inlet", ["flow", "cavity"])
-def test_pending_static_pressures_computed_together_are_those_of_from_params(inlet):
-    """perturbed_model(..., pending) + complete_static_psub (one compiled call for all): the same
-    models as from_params, static_psub_coef included, bit for bit."""
+@pytest.mark.parametrize("inlet, in_stack", [("flow", False), ("flow", True), ("cavity", False)])
+def test_pending_static_pressures_computed_together_are_those_of_from_params(inlet, in_stack):
+    """perturbed_model(..., pending) + complete_static_psub (one compiled call for all, in their own
+    stack or in one that holds them, whose coefficients are then set too): the same models as
+    from_params, static_psub_coef included, bit for bit."""
+    from phonation_sweep.physics.model_batch import stack
     from phonation_sweep.physics.perturbed import complete_static_psub
     params = get_preset("sidlof2005").with_overrides({"inlet": inlet})
     base = Model.from_params(params)
@@ -74,7 +76,13 @@ def test_pending_static_pressures_computed_together_are_those_of_from_params(inl
         ref.append(Model.from_params(params.with_overrides({name: x})))
     moves_flow = [n for n in CONTINUOUS if n not in ("E", "poisson") and GROUP[n] not in ("structure", "contact")]
     assert len(pending) == (len(moves_flow) if inlet == "flow" else 0)   # the airway inlets have none
-    complete_static_psub(pending)
+    if in_stack:
+        stacked = stack([base, *got])
+        rows = [1 + next(i for i, g in enumerate(got) if g is m) for m in pending]
+        complete_static_psub(pending, stacked, rows)
+        np.testing.assert_array_equal(stacked[1], [m.static_psub_coef for m in [base, *got]])
+    else:
+        complete_static_psub(pending)
     assert not pending
     for g, r in zip(got, ref):
         assert g.static_psub_coef == r.static_psub_coef

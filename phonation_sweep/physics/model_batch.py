@@ -67,6 +67,11 @@ def stack(models) -> tuple:
             np.array([g.coef for g in geos]))
 
 
+def restack_static_psub(stacked: tuple, rows, models) -> None:
+    """Write the static_psub_coef of ``models`` into the rows ``rows`` of ``stacked`` (``stack``)."""
+    stacked[1][np.asarray(rows, dtype=np.int64)] = [m.static_psub_coef for m in models]
+
+
 def steady_rates(stacked: tuple, index, Y, drive, phase: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """(rates (k, n_state), P_sub (k,) [Pa]) of the rows i: model index[i] of ``stacked`` (= stack(models))
     at the state Y[i] and the steady drive drive[i] (U0 [m/s], or P_lung [Pa]) in the phase

@@ -385,6 +385,11 @@ class ModelParams:
         """Check every value; return self so calls can be chained."""
         for g in _GROUPS:
             _validate_group(getattr(self, g))
+        return self.check_across()
+
+    def check_across(self) -> "ModelParams":
+        """The checks of ``validate`` between groups (gap against g_closure and g_min), for a set
+        whose groups are each valid; return self."""
         gc, gap = self.numerics.g_closure, self.geometry.gap
         if gc >= 0.5 * gap:
             raise ParameterError(

@@ -24,13 +24,13 @@ from dataclasses import replace
 import numpy as np
 
 from .model import Model, _geometry, _structure, static_psub_coefficients
-from .model_batch import stack, steady_rates
+from .model_batch import restack_static_psub, stack, steady_rates
 from .params import ModelParams
 from .structure import Structure
 
 #: flat parameter name -> its group (ModelParams.names(), computed once)
 GROUP = ModelParams.names()
-#: the parameters that ModelParams.validate checks against each other (keep in step with it)
+#: the parameters that ModelParams.check_across checks against each other (keep in step with it)
 CROSS_CHECKED = ("gap", "g_closure", "g_min")
 #: numerics fields that shape the channel grid (a new geometry)
 GRID = ("n_body", "throat_refine")
@@ -53,7 +53,7 @@ def perturbed_params(params: ModelParams, name: str, value: float) -> ModelParam
     part.validate()
     new = _replaced(params, group, part)
     if name in CROSS_CHECKED:
-        new.validate()
+        new.check_across()
     return new
 
 
@@ -98,14 +98,18 @@ def perturbed_model(model: Model, name: str, value: float, pending: list | None 
     return Model.assemble(params, geo, st, keep)
 
 
-def complete_static_psub(pending: list) -> None:
+def complete_static_psub(pending: list, stacked: tuple | None = None, rows=None) -> None:
     """Set the static_psub_coef of the models ``perturbed_model`` left pending: Model.assemble's
     steady pressures at rest (U0 = 1, 2 m/s), for all of them in one compiled call (the same
-    numbers, ``physics.model_batch``)."""
+    numbers, ``physics.model_batch``).  ``stacked``: a ``model_batch.stack`` that holds them (at
+    ``rows``) to evaluate them in, its coefficients set too; else they are stacked here."""
     if not pending:
         return
     n = len(pending)
-    p = steady_rates(stack(pending), np.repeat(np.arange(n), 2), np.zeros((2 * n, 4)), np.tile([1.0, 2.0], n))[1]
+    if stacked is None:
+        stacked, rows = stack(pending), np.arange(n)
+    p = steady_rates(stacked, np.repeat(rows, 2), np.zeros((2 * n, 4)), np.tile([1.0, 2.0], n))[1]
     for k, m in enumerate(pending):
         object.__setattr__(m, "static_psub_coef", static_psub_coefficients(float(p[2 * k]), float(p[2 * k + 1])))
+    restack_static_psub(stacked, rows, pending)
     pending.clear()

@@ -163,13 +163,13 @@ def _hopf_sensitivities(model: Model, result, names, difference: str, rel_step: 
                                             base, difference)))
         except (ParameterError, np.linalg.LinAlgError) as exc:
             out[name] = _entry(model, name, np.nan, (np.nan, np.nan), np.nan, result.U0_crit, note=str(exc))
-    complete_static_psub(pending)
     models = {id(model): model}     # every model of every stencil, once, the critical one first
     points = [base] + [p for _, _, (vals, _) in plans for k, p in vals.items() if k != 0]
-    for m, _ in points:
+    for m in [m for m, _ in points] + pending:
         models.setdefault(id(m), m)
     order = {key: i for i, key in enumerate(models)}
     stacked = stack(list(models.values()))
+    complete_static_psub(pending, stacked, [order[id(m)] for m in pending])
     rates, psub = steady_rates(stacked, [order[id(m)] for m, _ in points], np.tile(y, (len(points), 1)),
                                [d for _, d in points])
     evals = iter([(m, d, rates[i], observed(m, y, d, psub[i])) for i, (m, d) in enumerate(points)])
