@@ -25,7 +25,7 @@ from phonation_sweep.solvers.sensitivity import threshold_sensitivities
 from phonation_sweep.solvers.sensitivity_common import STENCILS, step_size
 from phonation_sweep.solvers.threshold import find_threshold
 
-INLETS = (("flow", 20), ("cavity", 5))
+INLETS = (("flow", 30), ("cavity", 5))
 
 
 def _best(fn, n, clock=time.process_time):

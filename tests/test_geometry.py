@@ -122,3 +122,20 @@ def test_peak_is_computed_once_and_is_not_a_field():
     from dataclasses import fields
     assert s.peak() is s.peak() and s.peak() == s._find_peak()
     assert [f.name for f in fields(s)] == ["pieces", "L"] and "_peak" not in repr(s)
+
+
+@pytest.mark.parametrize("shape", ["c1_refit", "shifted_constant", "keep_curvature"])
+def test_coefficient_vector_holds_what_its_indices_name(shape):
+    """ChannelGeometry.build's coefficient vector, entry by entry, the very numbers it stands for."""
+    from phonation_sweep.physics import geometry as g
+    gp = GeometryParams(shape=shape, L=9.1e-3, L1_over_L=0.45, shape_scale=1.1)
+    geo = ChannelGeometry.build(gp, 64, 8)
+    s, c = geo.shape, geo.coef
+    assert c.shape == (g.GC_SIZE,)
+    expect = {g.GC_L0: gp.L0, g.GC_L: gp.L, g.GC_L2: gp.L2, g.GC_L1: gp.L1, g.GC_XJ: s.pieces[1, 0],
+              g.GC_A1: s.pieces[0, 2], g.GC_B1: s.pieces[0, 3], g.GC_C1: s.pieces[0, 4], g.GC_A2: s.pieces[1, 2],
+              g.GC_B2: s.pieces[1, 3], g.GC_C2: s.pieces[1, 4], g.GC_A0: float(s.a(0.0)), g.GC_DA0: float(s.da(0.0)),
+              g.GC_AL: float(s.a(gp.L)), g.GC_DAL: float(s.da(gp.L)), g.GC_H0: s.peak()[1] + gp.gap}
+    assert sorted(expect) == list(range(g.GC_SIZE))
+    for i, v in expect.items():
+        assert c[i] == v, i

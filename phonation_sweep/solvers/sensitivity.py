@@ -141,8 +141,9 @@ def _hopf_sensitivities(model: Model, result, names, difference: str, rel_step: 
     fixed critical state): no equilibrium is solved again, and the linearisation's error is O(h^2)
     in the differences, the order of the central stencil (docs/sensitivity.md).  The outputs
     likewise: d obs/dx = (partial at the fixed state) + (d obs/dy) y_x.  Every stencil's models are
-    built first; their rates at y, then their products A v at y + k h y_x, are two compiled calls
-    for all of them (``physics.model_batch``: the numbers of one call per model)."""
+    built first; their steady pressures at rest (where the step moves the flow), their rates at y,
+    then their products A v at y + k h y_x are three compiled calls for all of them
+    (``physics.model_batch``: the numbers of one call per model and state)."""
     y, A = _state_and_matrix(model, drive, y0)
     lam, v, w = critical_eigen(A)
     S = airways.state_scales(model, drive)
