@@ -75,8 +75,8 @@ def test_figures_have_labelled_axes():
 
 def test_sweep_point_with_sensitivities_computes_no_mode_description():
     """A sweep point asks find_threshold(..., mode=False) (the cube stores no critical mode): with
-    sensitivities too, the search leaves the mode description out (it cost as much as the
-    search), and the point's threshold and derivatives are those of find_threshold."""
+    sensitivities too, the search leaves the mode description out (a quarter of a search's cost
+    at the preset), and the point's threshold and derivatives are those of find_threshold."""
     from phonation_sweep.sweeps.sweep import evaluate_point
     study = parse_study(RAW)
     values = {"eta": 2.0, "gap": 0.3e-3}
