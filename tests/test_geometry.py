@@ -117,10 +117,11 @@ def test_compiled_grid_is_the_numpy_definition_bit_for_bit():
         np.testing.assert_array_equal(got, _numpy_grid(L0, L, L2, x_peak, n_body, refine))
 
 
-def test_peak_is_computed_once_and_is_not_a_field():
+def test_peak_and_its_radius_are_computed_once_and_are_not_fields():
     s = FoldShape.from_params(GeometryParams(shape="keep_curvature"))
     from dataclasses import fields
     assert s.peak() is s.peak() and s.peak() == s._find_peak()
+    assert s.peak_radius() is s.peak_radius()
     assert [f.name for f in fields(s)] == ["pieces", "L"] and "_peak" not in repr(s)
 
 

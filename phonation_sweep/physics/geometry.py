@@ -137,10 +137,15 @@ class FoldShape:
         return np.where(x < hi[0], 2 * lo[2] * x + lo[3], 2 * hi[2] * x + hi[3])
 
     def peak_radius(self) -> float:
-        """Radius of curvature of the shape at its highest point, 1 / |a''| [m]."""
-        x_peak = self.peak()[0]
-        A = self.pieces[0 if x_peak < self.pieces[1, 0] else 1, 2]
-        return 1.0 / (2.0 * abs(A))
+        """Radius of curvature of the shape at its highest point, 1 / |a''| [m] (computed once, as
+        ``peak``: every model assembled on the shape asks)."""
+        r = self.__dict__.get("_peak_radius")
+        if r is None:
+            x_peak = self.peak()[0]
+            A = self.pieces[0 if x_peak < self.pieces[1, 0] else 1, 2]
+            r = 1.0 / (2.0 * abs(A))
+            object.__setattr__(self, "_peak_radius", r)
+        return r
 
     def peak(self) -> tuple[float, float]:
         """(x, a) of the highest point of the shape [m] (computed once per shape: a build and the
