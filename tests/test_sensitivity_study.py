@@ -71,3 +71,35 @@ def test_figures_have_labelled_axes():
     ds.attrs.update(method="morris", n_evaluations=6, conf_level=0.95)
     axes = screening_figure(ds).axes
     assert "[m/s]" in axes[0].get_ylabel() and axes[-1].get_xlabel() == "parameter"
+
+
+def test_sweep_point_with_sensitivities_computes_no_mode_description():
+    """A sweep point asks find_threshold(..., mode=False) (the cube stores no critical mode): with
+    sensitivities too, the search leaves the mode description out (a quarter of a search's cost
+    at the preset), and the point's threshold and derivatives are those of find_threshold."""
+    from phonation_sweep.sweeps.sweep import evaluate_point
+    study = parse_study(RAW)
+    values = {"eta": 2.0, "gap": 0.3e-3}
+    out = evaluate_point(study, values)
+    assert set(out["extra"]) == {"sensitivities"}
+    ref = find_threshold(study.params_at(values), **study.threshold.kwargs())
+    assert "amplitude_ratio_w2_w1" in ref.extra               # what the point leaves out
+    assert out["U0_crit"] == ref.U0_crit
+    for name in ("eta", "gap", "f2"):
+        assert out[f"dU0_crit_d{name}"] == ref.extra["sensitivities"][name]["dU0_crit"]
+
+
+@pytest.mark.parametrize("inlet", ["flow", "cavity"])
+def test_result_dict_is_the_dataclass_copy(inlet):
+    """ThresholdResult.to_dict copies ``extra`` (mode description, sensitivities, y_eq) as
+    dataclasses.asdict does, without asdict's cost: equal dicts, no object shared with the result."""
+    from dataclasses import asdict
+    from phonation_sweep.physics.presets import get_preset
+    r = find_threshold(get_preset("sidlof2005").with_overrides({"inlet": inlet}), criticality="none",
+                       sensitivities=["eta", "gap"])
+    ref = {**asdict(r), "U0_range": list(r.U0_range), "P_lung_range": list(r.P_lung_range), "V_eq": list(r.V_eq)}
+    got = r.to_dict()
+    assert got.keys() == ref.keys() and len(got["extra"]) > 1
+    for key in got:
+        np.testing.assert_equal(got[key], ref[key], err_msg=key)
+    assert got["extra"]["sensitivities"]["eta"] is not r.extra["sensitivities"]["eta"]

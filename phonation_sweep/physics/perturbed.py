@@ -13,19 +13,24 @@ the model's own, and a structure or contact parameter also the steady pressure c
 flow at rest (``Model.static_psub_coef``).  Which fields a build reads is listed here
 (``CHANNEL_UNREAD``, ``STRUCTURE_UNREAD``, ``SPRINGS_ONLY``): the test's comparison with
 ``from_params`` fails if a build starts reading one of them.  Out of range: the same one-line
-ParameterError as ``with_overrides``.
+ParameterError as ``with_overrides``.  A caller building many models passes ``pending``: the steady
+pressures at rest of those that need them (two kernel calls each in ``Model.assemble``) are then
+computed for all of them in one compiled call (``complete_static_psub``, the same numbers).
 """
 from __future__ import annotations
 
 from dataclasses import replace
 
-from .model import Model, _geometry, _structure
+import numpy as np
+
+from .model import Model, _geometry, _structure, static_psub_coefficients
+from .model_batch import restack_static_psub, stack, steady_rates
 from .params import ModelParams
 from .structure import Structure
 
 #: flat parameter name -> its group (ModelParams.names(), computed once)
 GROUP = ModelParams.names()
-#: the parameters that ModelParams.validate checks against each other (keep in step with it)
+#: the parameters that ModelParams.check_across checks against each other (keep in step with it)
 CROSS_CHECKED = ("gap", "g_closure", "g_min")
 #: numerics fields that shape the channel grid (a new geometry)
 GRID = ("n_body", "throat_refine")
@@ -44,17 +49,31 @@ def perturbed_params(params: ModelParams, name: str, value: float) -> ModelParam
     group = GROUP.get(name)
     if group is None or not isinstance(getattr(getattr(params, group), name), float):
         return params.with_overrides({name: value})
-    part = replace(getattr(params, group), **{name: float(value)})
+    part = _replaced(getattr(params, group), name, float(value))
     part.validate()
-    new = replace(params, **{group: part})
+    new = _replaced(params, group, part)
     if name in CROSS_CHECKED:
-        new.validate()
+        new.check_across()
     return new
 
 
-def perturbed_model(model: Model, name: str, value: float) -> Model:
+def _replaced(obj, name: str, value):
+    """``dataclasses.replace(obj, **{name: value})`` for the frozen parameter dataclasses (fields
+    only, no __post_init__): the instance's fields copied with one changed, without replace's
+    keyword __init__ (a sensitivity call builds some forty parameter sets)."""
+    new = object.__new__(type(obj))
+    new.__dict__.update(obj.__dict__)
+    object.__setattr__(new, name, value)
+    return new
+
+
+def perturbed_model(model: Model, name: str, value: float, pending: list | None = None) -> Model:
     """The model of ``model``'s parameters with ``name`` = value [SI], its geometry and structure
-    reused where the step changes neither (module docstring); ParameterError out of range."""
+    reused where the step changes neither (module docstring); ParameterError out of range.
+
+    ``pending``, a list: a model whose static_psub_coef must be computed (flow inlet) is built with
+    (0, 0) in its place and appended, for ``complete_static_psub(pending)`` to compute them all in
+    one compiled call before the models are used."""
     params = perturbed_params(model.params, name, value)
     group = GROUP.get(name)
     num = params.numerics
@@ -71,4 +90,26 @@ def perturbed_model(model: Model, name: str, value: float) -> Model:
     else:
         st = model.structure
     # the steady flow at rest (static_psub_coef) sees neither the structure nor the contact
-    return Model.assemble(params, geo, st, model.static_psub_coef if group in ("structure", "contact") else None)
+    keep = model.static_psub_coef if group in ("structure", "contact") else None
+    if keep is None and pending is not None and params.airways.inlet == "flow":
+        new = Model.assemble(params, geo, st, (0.0, 0.0))
+        pending.append(new)
+        return new
+    return Model.assemble(params, geo, st, keep)
+
+
+def complete_static_psub(pending: list, stacked: tuple | None = None, rows=None) -> None:
+    """Set the static_psub_coef of the models ``perturbed_model`` left pending: Model.assemble's
+    steady pressures at rest (U0 = 1, 2 m/s), for all of them in one compiled call (the same
+    numbers, ``physics.model_batch``).  ``stacked``: a ``model_batch.stack`` that holds them (at
+    ``rows``) to evaluate them in, its coefficients set too; else they are stacked here."""
+    if not pending:
+        return
+    n = len(pending)
+    if stacked is None:
+        stacked, rows = stack(pending), np.arange(n)
+    p = steady_rates(stacked, np.repeat(rows, 2), np.zeros((2 * n, 4)), np.tile([1.0, 2.0], n))[1]
+    for k, m in enumerate(pending):
+        object.__setattr__(m, "static_psub_coef", static_psub_coefficients(float(p[2 * k]), float(p[2 * k + 1])))
+    restack_static_psub(stacked, rows, pending)
+    pending.clear()

@@ -9,6 +9,7 @@ import numpy as np
 import scipy.linalg
 
 from ..physics.model import Model
+from ..physics.model_batch import stack, steady_rates
 from ..physics.perturbed import perturbed_model
 from ..physics.params import PARAM_UNITS, ModelParams, ParameterError, inapplicable
 
@@ -79,21 +80,31 @@ def rate_and_observables(model: Model, y, drive: float) -> tuple[np.ndarray, np.
     """(the open-glottis rate dy/dt, ``observables``) at the state y and the drive, from one kernel
     call."""
     dy, P_sub = model.steady_rate(y, drive)
+    return dy, observed(model, y, drive, P_sub)
+
+
+def observed(model: Model, y, drive: float, P_sub: float) -> np.ndarray:
+    """``observables`` from the P_sub [Pa] of ``Model.steady_rate`` at the state y and the drive."""
     if model.inlet == "pressure":
         U0 = y[4] / model.flow_factor
         P_sub = drive - 2 * model.params.geometry.h * model.params.airways.R_sub * y[4]
     else:
         U0 = drive
-    return dy, np.array([U0, P_sub], dtype=float)
+    return np.array([U0, P_sub], dtype=float)
 
 
 def observables_gradient(model: Model, y, drive: float, scales) -> np.ndarray:
-    """d observables / d state (2, n_state) at y by central differences, steps 1e-3 of ``scales``."""
-    G = np.empty((2, y.shape[0]))
-    for j in range(y.shape[0]):
-        e = np.zeros(y.shape[0])
-        e[j] = 1e-3 * scales[j]
-        G[:, j] = (observables(model, y + e, drive) - observables(model, y - e, drive)) / (2 * e[j])
+    """d observables / d state (2, n_state) at y by central differences, steps 1e-3 of ``scales``
+    (the 2 n_state states in one compiled call, ``physics.model_batch``)."""
+    n = y.shape[0]
+    E = np.zeros((n, n))
+    for j in range(n):
+        E[j, j] = 1e-3 * scales[j]
+    Y = np.concatenate([y + E, y - E])
+    P_sub = steady_rates(stack([model]), np.zeros(2 * n, dtype=np.int64), Y, np.full(2 * n, drive))[1]
+    G = np.empty((2, n))
+    for j in range(n):
+        G[:, j] = (observed(model, Y[j], drive, P_sub[j]) - observed(model, Y[n + j], drive, P_sub[n + j])) / (2 * E[j, j])
     return G
 
 
@@ -204,6 +215,12 @@ def matrix_vector(model: Model, y, drive: float, dirs) -> np.ndarray:
     drive, for the complex vector v of ``dirs = directions(v, ...)``: central differences along
     Re v and Im v, the four states in one compiled ``Model.rates`` call (a third of
     ``airways.jacobian``'s cost for the product an eigenvalue derivative needs)."""
-    F = model.rates(y + dirs[0], drive, phase=1)
-    d = (F[:2] - F[2:]) * dirs[1][:, None]
-    return d[0] + 1j * d[1]
+    return product(model.rates(y + dirs[0], drive, phase=1), dirs)[0]
+
+
+def product(F, dirs) -> np.ndarray:
+    """The products A v (k, n) from the open-glottis rates F (4 k, n): k blocks of four rows at the
+    states y + dirs[0] (``matrix_vector``'s differences, for k states y at once)."""
+    F = F.reshape(-1, 4, F.shape[-1])
+    d = (F[:, :2] - F[:, 2:]) * dirs[1][:, None]
+    return d[:, 0] + 1j * d[:, 1]
