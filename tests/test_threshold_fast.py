@@ -69,7 +69,8 @@ def test_broyden_equilibrium_equals_newton():
     J2 = _jacobian(1.9, V1, V2, model.flow_factor, sc, m, res, Hbuf, pbuf)[2:4, 0:2].copy()
     for U in (1.95, 2.1, 2.4):      # the matrix from 1.9 m/s, updated by Broyden
         W = _equilibrium(U, V1, V2, model.flow_factor, sc[0], sc[1], m, res, Hbuf, pbuf)
-        B = _equilibrium_broyden(U, V1, V2, model.flow_factor, sc[0], sc[1], m, res, Hbuf, pbuf, J2.copy())
+        B = _equilibrium_broyden(U, V1, V2, model.flow_factor, sc[0], sc[1], m, res, Hbuf, pbuf, J2.copy(),
+                                 np.empty((4, 4)), False)
         assert W[2] == B[2] == 0
         assert abs(W[0] - B[0]) <= 1e-10 * sc[0] and abs(W[1] - B[1]) <= 1e-10 * sc[1]
 

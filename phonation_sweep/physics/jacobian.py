@@ -152,58 +152,54 @@ def open_flow_jacobian(V1, V2, Vd1, Vd2, Qin, Qin_dot, fl, x, phi, Phi, c, g, xm
     fa2p2 = (sP2 * dxf2 - Ph2 * dHf2 / Hf) / Hf
     fa1v_prev = Ph1 / Hf
     fa2v_prev = Ph2 / Hf
-    dI0 = np.zeros(4)
-    I0 = 0.0
-    Ia1 = 0.0
-    Ia2 = 0.0
+    f0p1, f0p2, f0p3, f0p4 = f0p[0], f0p[1], f0p[2], f0p[3]
+    # scalars, not arrays, in the loop: the accumulators stay in registers
+    dI01 = dI02 = dI03 = dI04 = 0.0
+    I0 = Ia1 = Ia2 = 0.0
     dIa11 = dIa12 = dIa21 = dIa22 = 0.0       # d Ia_k / dV_j
-    dp0 = np.empty(4)
-    dq0p = np.zeros(4)           # d p0 at the previous body node (0 at the separation point)
+    # the generalized forces' sums: F0_i by y_j (dF1j: rotation, dF2j: lift); Fa_(ik) by V_j
+    dF11 = dF12 = dF13 = dF14 = dF21 = dF22 = dF23 = dF24 = 0.0
+    dA111 = dA112 = dA121 = dA122 = dA211 = dA212 = dA221 = dA222 = 0.0
+    # the previous body node's values and derivatives (0 at the separation point)
+    q1 = q2 = q3 = q4 = 0.0      # d p0
     q0p = 0.0
-    bxp = 0.0
-    for i in range(2):
-        for j in range(4):
-            dF[i, j] = 0.0
-    for i in range(4):
-        dFa[i, 0] = 0.0
-        dFa[i, 1] = 0.0
-    # Fa's previous-node values and derivatives on the body (0 at the separation point)
     qa1p = qa2p = 0.0
     qa11p = qa12p = qa21p = qa22p = 0.0        # d pa_k / dV_j
+    bxp = 0.0
     x_prev = xfs
     xb_prev = min(xfs, L)
     dxb1, dxb2 = (dxf1, dxf2) if xfs < L else (0.0, 0.0)
     first = True
+    isl_same = sl == 0.0
     for k in range(kf, -1, -1):
         Hk = Hbuf[k]
         iH = 1.0 / Hk
+        isl = iH if isl_same else 1.0 / (Hk + sl)
         p1k = phi[0, k]
         p2k = phi[1, k]
-        Qk = Qin + Phi[0, k] * Vd1 + Phi[1, k] * Vd2
+        P1k = Phi[0, k]
+        P2k = Phi[1, k]
+        Qk = Qin + P1k * Vd1 + P2k * Vd2
         wk = p1k * Vd1 + p2k * Vd2
         uk = Qk * iH
-        vk = kp * nu * iH / (Hk + sl)
-        e = iH + 1.0 / (Hk + sl)
+        vk = kp * nu * iH * isl
         f0v = (Qin_dot + uk * wk) * iH + uk * vk
-        c0 = (Qin_dot + uk * wk) * iH * iH          # d f0 / d(-H) through 1/H of the first term
-        # V_j: dH = -phi_j, du = u phi_j / H, dv = v phi_j (1/H + 1/(H + sl))
-        du1 = uk * p1k * iH
-        du2 = uk * p2k * iH
-        df1 = du1 * wk * iH + c0 * p1k + du1 * vk + uk * vk * p1k * e
-        df2 = du2 * wk * iH + c0 * p2k + du2 * vk + uk * vk * p2k * e
+        # V_j: dH = -phi_j, so du = u phi_j / H, d(1/H) = phi_j / H^2, dv = v phi_j (1/H + 1/(H + sl))
+        cV = uk * iH * (wk * iH + vk) + (Qin_dot + uk * wk) * iH * iH + uk * vk * (iH + isl)
+        df1 = cV * p1k
+        df2 = cV * p2k
         # V'_j: dQ = Phi_j, dw = phi_j
-        du3 = Phi[0, k] * iH
-        du4 = Phi[1, k] * iH
-        df3 = (du3 * wk + uk * p1k) * iH + du3 * vk
-        df4 = (du4 * wk + uk * p2k) * iH + du4 * vk
-        dx = x_prev - x[k]
-        hx = 0.5 * dx
-        dI0[0] += hx * (df1 + f0p[0])
-        dI0[1] += hx * (df2 + f0p[1])
-        dI0[2] += hx * (df3 + f0p[2])
-        dI0[3] += hx * (df4 + f0p[3])
-        fa1v = Phi[0, k] * iH
-        fa2v = Phi[1, k] * iH
+        cu = iH * (wk * iH + vk)
+        cw = uk * iH
+        df3 = cu * P1k + cw * p1k
+        df4 = cu * P2k + cw * p2k
+        hx = 0.5 * (x_prev - x[k])
+        dI01 += hx * (df1 + f0p1)
+        dI02 += hx * (df2 + f0p2)
+        dI03 += hx * (df3 + f0p3)
+        dI04 += hx * (df4 + f0p4)
+        fa1v = P1k * iH
+        fa2v = P2k * iH
         g11 = fa1v * p1k * iH       # d(Phi_1/H)/dV_1
         g12 = fa1v * p2k * iH
         g21 = fa2v * p1k * iH
@@ -214,8 +210,8 @@ def open_flow_jacobian(V1, V2, Vd1, Vd2, Qin, Qin_dot, fl, x, phi, Phi, c, g, xm
         dIa22 += hx * (g22 + fa2p2)
         if first:       # the partial cell [x_kf, x_FS]: its width moves with x_FS
             s0 = 0.5 * (f0v + f0v_prev)
-            dI0[0] += s0 * dxf1
-            dI0[1] += s0 * dxf2
+            dI01 += s0 * dxf1
+            dI02 += s0 * dxf2
             sa1 = 0.5 * (fa1v + fa1v_prev)
             sa2 = 0.5 * (fa2v + fa2v_prev)
             dIa11 += sa1 * dxf1
@@ -226,68 +222,81 @@ def open_flow_jacobian(V1, V2, Vd1, Vd2, Qin, Qin_dot, fl, x, phi, Phi, c, g, xm
         I0 += hx * (f0v + f0v_prev)
         Ia1 += hx * (fa1v + fa1v_prev)
         Ia2 += hx * (fa2v + fa2v_prev)
-        p0v = rho * (0.5 * (uf * uf - uk * uk) + I0)
-        dp0[0] = rho * (uf * duf[0] - uk * du1 + dI0[0])
-        dp0[1] = rho * (uf * duf[1] - uk * du2 + dI0[1])
-        dp0[2] = rho * (uf * duf[2] - uk * du3 + dI0[2])
-        dp0[3] = rho * (uf * duf[3] - uk * du4 + dI0[3])
         if 0.0 <= x[k] <= L:
+            p0v = rho * (0.5 * (uf * uf - uk * uk) + I0)
+            du = uk * iH
+            dp1 = rho * (uf * duf[0] - uk * du * p1k + dI01)
+            dp2 = rho * (uf * duf[1] - uk * du * p2k + dI02)
+            dp3 = rho * (uf * duf[2] - uk * P1k * iH + dI03)
+            dp4 = rho * (uf * duf[3] - uk * P2k * iH + dI04)
             bx = x[k] - L1
             d = xb_prev - x[k]
             pa1 = rho * Ia1
             pa2 = rho * Ia2
+            ra11, ra12, ra21, ra22 = rho * dIa11, rho * dIa12, rho * dIa21, rho * dIa22
             if d > 0.0:
                 hd = 0.5 * d
-                for j in range(4):
-                    dF[0, j] += hd * (dp0[j] * bx + dq0p[j] * bxp)
-                    dF[1, j] += hd * (dp0[j] + dq0p[j])
-                # Fa_(jk) = int pa_k phi_j: rows (1,1), (1,2), (2,1), (2,2)
-                dFa[0, 0] += hd * (rho * dIa11 * bx + qa11p * bxp)
-                dFa[0, 1] += hd * (rho * dIa12 * bx + qa12p * bxp)
-                dFa[1, 0] += hd * (rho * dIa21 * bx + qa21p * bxp)
-                dFa[1, 1] += hd * (rho * dIa22 * bx + qa22p * bxp)
-                dFa[2, 0] += hd * (rho * dIa11 + qa11p)
-                dFa[2, 1] += hd * (rho * dIa12 + qa12p)
-                dFa[3, 0] += hd * (rho * dIa21 + qa21p)
-                dFa[3, 1] += hd * (rho * dIa22 + qa22p)
+                hb = hd * bx
+                hbp = hd * bxp
+                dF11 += hb * dp1 + hbp * q1
+                dF12 += hb * dp2 + hbp * q2
+                dF13 += hb * dp3 + hbp * q3
+                dF14 += hb * dp4 + hbp * q4
+                dF21 += hd * (dp1 + q1)
+                dF22 += hd * (dp2 + q2)
+                dF23 += hd * (dp3 + q3)
+                dF24 += hd * (dp4 + q4)
+                # Fa_(ik) = int pa_k phi_i
+                dA111 += hb * ra11 + hbp * qa11p
+                dA112 += hb * ra12 + hbp * qa12p
+                dA121 += hb * ra21 + hbp * qa21p
+                dA122 += hb * ra22 + hbp * qa22p
+                dA211 += hd * (ra11 + qa11p)
+                dA212 += hd * (ra12 + qa12p)
+                dA221 += hd * (ra21 + qa21p)
+                dA222 += hd * (ra22 + qa22p)
                 if dxb1 != 0.0 or dxb2 != 0.0:      # the first body cell ends at x_FS
                     s0a = 0.5 * (p0v * bx + q0p * bxp)
                     s0b = 0.5 * (p0v + q0p)
-                    dF[0, 0] += s0a * dxb1
-                    dF[0, 1] += s0a * dxb2
-                    dF[1, 0] += s0b * dxb1
-                    dF[1, 1] += s0b * dxb2
+                    dF11 += s0a * dxb1
+                    dF12 += s0a * dxb2
+                    dF21 += s0b * dxb1
+                    dF22 += s0b * dxb2
                     ta1 = 0.5 * (pa1 * bx + qa1p * bxp)
                     ta2 = 0.5 * (pa2 * bx + qa2p * bxp)
                     tb1 = 0.5 * (pa1 + qa1p)
                     tb2 = 0.5 * (pa2 + qa2p)
-                    dFa[0, 0] += ta1 * dxb1
-                    dFa[0, 1] += ta1 * dxb2
-                    dFa[1, 0] += ta2 * dxb1
-                    dFa[1, 1] += ta2 * dxb2
-                    dFa[2, 0] += tb1 * dxb1
-                    dFa[2, 1] += tb1 * dxb2
-                    dFa[3, 0] += tb2 * dxb1
-                    dFa[3, 1] += tb2 * dxb2
+                    dA111 += ta1 * dxb1
+                    dA112 += ta1 * dxb2
+                    dA121 += ta2 * dxb1
+                    dA122 += ta2 * dxb2
+                    dA211 += tb1 * dxb1
+                    dA212 += tb1 * dxb2
+                    dA221 += tb2 * dxb1
+                    dA222 += tb2 * dxb2
             dxb1 = dxb2 = 0.0
-            for j in range(4):
-                dq0p[j] = dp0[j]
+            q1, q2, q3, q4 = dp1, dp2, dp3, dp4
             q0p = p0v
             qa1p, qa2p = pa1, pa2
-            qa11p, qa12p, qa21p, qa22p = rho * dIa11, rho * dIa12, rho * dIa21, rho * dIa22
+            qa11p, qa12p, qa21p, qa22p = ra11, ra12, ra21, ra22
             bxp = bx
             xb_prev = x[k]
-        f0p[0], f0p[1], f0p[2], f0p[3] = df1, df2, df3, df4
+        f0p1, f0p2, f0p3, f0p4 = df1, df2, df3, df4
         f0v_prev = f0v
         fa1p1, fa1p2, fa2p1, fa2p2 = g11, g12, g21, g22
         fa1v_prev, fa2v_prev = fa1v, fa2v
         x_prev = x[k]
-    for i in range(2):
-        for j in range(4):
-            dF[i, j] *= -h
-    for i in range(4):
-        dFa[i, 0] *= -h
-        dFa[i, 1] *= -h
+    dF[0, 0], dF[0, 1], dF[0, 2], dF[0, 3] = -h * dF11, -h * dF12, -h * dF13, -h * dF14
+    dF[1, 0], dF[1, 1], dF[1, 2], dF[1, 3] = -h * dF21, -h * dF22, -h * dF23, -h * dF24
+    dFa[0, 0], dFa[0, 1], dFa[1, 0], dFa[1, 1] = -h * dA111, -h * dA112, -h * dA121, -h * dA122
+    dFa[2, 0], dFa[2, 1], dFa[3, 0], dFa[3, 1] = -h * dA211, -h * dA212, -h * dA221, -h * dA222
+
+
+@kernel
+def derived_for(fl, aw):
+    """True where ``rate_jacobian`` is derived: the flow inlet, the ``poiseuille`` or ``none``
+    viscous term, no supraglottal load."""
+    return aw[0] == 0.0 and int(fl[FL_VISC]) < 2 and fl[FL_RSUPRA] == 0.0 and fl[FL_LSUPRA] == 0.0
 
 
 @kernel
@@ -297,8 +306,7 @@ def rate_jacobian(y, P_static, fl, x, phi, Phi, c, M, B, K, ct, aw, res, Hbuf, d
     and the model's arrays: it reads the ``res``, ``Hbuf`` and ``dy`` that call left (the phase it
     decided included).  Returns False, leaving ``J`` as it was, where the Jacobian is not derived
     (another inlet, the laplacian viscous term, a supraglottal load): difference the rate there."""
-    visc = int(fl[FL_VISC])
-    if aw[0] != 0.0 or visc >= 2 or fl[FL_RSUPRA] != 0.0 or fl[FL_LSUPRA] != 0.0:
+    if not derived_for(fl, aw):
         return False
     V1, V2, Vd1, Vd2 = y[0], y[1], y[2], y[3]
     g = res[R_G]

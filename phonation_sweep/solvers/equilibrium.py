@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..physics.jacobian import rate_jacobian
 from ..physics.model import D_SIZE, Model, evaluate
 
 
@@ -61,17 +62,62 @@ def _equilibrium(U0, V1, V2, H0, scale1, scale2, m, res, Hbuf, pbuf):
 
 
 @njit(cache=True, inline="always")
-def _equilibrium_broyden(U0, V1, V2, H0, scale1, scale2, m, res, Hbuf, pbuf, J):
-    """``_equilibrium`` from (V1, V2) with the 2x2 Jacobian of the accelerations ``J`` known
-    approximately (at a nearby U0), updated by Broyden's rank-one formula: one right-hand side per
-    step instead of three.  The same convergence test (a step below 1e-12 of the scales); anything
-    unusual (slow convergence, a closed iterate, a singular matrix) hands over to ``_equilibrium``
-    from (V1, V2), so the codes are that function's."""
+def _equilibrium_exact(U0, V1, V2, H0, scale1, scale2, m, res, Hbuf, pbuf, J):
+    """``_equilibrium`` with the analytic Jacobian (``physics/jacobian.rate_jacobian``; only where
+    ``derived_for``): the same damping, iterations, codes and convergence test, one right-hand
+    side and one Jacobian pass per step instead of three right-hand sides.  With code 0 ``J``
+    holds the state matrix at the last iterate (within 1e-12 of the scales of the returned point).
+
+    Tried and not kept: damping by the gap that a step closes (g is concave in V, so
+    g(V + s d) >= 0.7 g for s = 0.3 g / (g - g(V + d))) instead of the bound on the body's
+    movement (0.3 g at either end, which a large rotation about L1 hits although it moves the gap
+    little: tens of iterations after a long stride).  Next to a fold it let Newton jump from a
+    long stride's predictor to the unstable branch, and on the 50 x 50 grid 10 divergence points
+    became flutter at the lattice point below the fold."""
     y = np.zeros(4)
     dy = np.empty(4)
-    gc = m[0][5]
+    fl, x, a_rest, phi, Phi, c, M, B, K, ct, aw = m
+    gc = fl[5]
+    for it in range(40):
+        y[0] = V1
+        y[1] = V2
+        _rate(y, U0, H0, m, res, Hbuf, pbuf, dy)
+        if res[13] < 0.5 or res[6] <= gc:   # closed: no open-glottis equilibrium here
+            return V1, V2, 2
+        rate_jacobian(y, 0.0, fl, x, phi, Phi, c, M, B, K, ct, aw, res, Hbuf, dy, U0 * H0, 0.0, J)
+        j11, j12, j21, j22 = J[2, 0], J[2, 1], J[3, 0], J[3, 1]
+        det = j11 * j22 - j12 * j21
+        if det == 0.0 or not np.isfinite(det):
+            return V1, V2, 1
+        d1 = -(j22 * dy[2] - j12 * dy[3]) / det
+        d2 = -(j11 * dy[3] - j21 * dy[2]) / det
+        lim = 0.3 * res[6]      # damp steps that would close the channel (as _equilibrium)
+        mag = abs(d2) + abs(d1) * scale2 / scale1
+        if mag > lim:
+            d1 *= lim / mag
+            d2 *= lim / mag
+        V1 += d1
+        V2 += d2
+        if abs(d1) < 1e-12 * scale1 and abs(d2) < 1e-12 * scale2:
+            return V1, V2, 0
+    return V1, V2, 1
+
+
+@njit(cache=True, inline="always")
+def _equilibrium_broyden(U0, V1, V2, H0, scale1, scale2, m, res, Hbuf, pbuf, J2, J, exact):
+    """``_equilibrium`` from (V1, V2) with the 2x2 Jacobian of the accelerations ``J2`` known
+    approximately (at a nearby U0), updated by Broyden's rank-one formula: one right-hand side per
+    step instead of three.  The same convergence test (a step below 1e-12 of the scales); anything
+    unusual (slow convergence, a closed iterate, a singular matrix, a step that ``_equilibrium``
+    would damp) returns code 1 and (V1, V2): the caller hands over to Newton from there.  Returns (V1, V2, code,
+    filled): with ``exact`` and code 0, ``filled`` says that ``J`` holds the analytic state matrix
+    at the last iterate (within 1e-12 of the scales; ``exact`` only where ``derived_for``)."""
+    y = np.zeros(4)
+    dy = np.empty(4)
+    fl, x, a_rest, phi, Phi, c, M, B, K, ct, aw = m
+    gc = fl[5]
     # scaled coordinates z = V / scale keep the matrix well conditioned
-    j11, j12, j21, j22 = J[0, 0] * scale1, J[0, 1] * scale2, J[1, 0] * scale1, J[1, 1] * scale2
+    j11, j12, j21, j22 = J2[0, 0] * scale1, J2[0, 1] * scale2, J2[1, 0] * scale1, J2[1, 1] * scale2
     W1, W2 = V1, V2
     r1p = r2p = z1 = z2 = 0.0
     for it in range(12):
@@ -103,8 +149,10 @@ def _equilibrium_broyden(U0, V1, V2, H0, scale1, scale2, m, res, Hbuf, pbuf, J):
         W2 += d2
         r1p, r2p = r1, r2
         if abs(d1) < 1e-12 * scale1 and abs(d2) < 1e-12 * scale2:
-            return W1, W2, 0
-    return _equilibrium(U0, V1, V2, H0, scale1, scale2, m, res, Hbuf, pbuf)
+            if exact:       # the state matrix at the last iterate, from the rate just evaluated
+                rate_jacobian(y, 0.0, fl, x, phi, Phi, c, M, B, K, ct, aw, res, Hbuf, dy, U0 * H0, 0.0, J)
+            return W1, W2, 0, exact
+    return V1, V2, 1, False
 
 
 def _scales(model: Model) -> np.ndarray:

@@ -28,7 +28,7 @@ from ..physics.model import D_SIZE, Model
 from ..physics.params import ModelParams, ParameterError
 from .equilibrium import _scales, static_equilibrium
 from .lyapunov import first_lyapunov_coefficient  # noqa: F401  (public here, as before)
-from .threshold_search import _bisect, _find_fast, _growth, _start
+from .threshold_search import CENTRAL, _bisect, _find_fast, _growth, _start
 
 #: lattice points the fast search may skip at once (see threshold_search.py)
 MAX_STRIDE = 10
@@ -44,7 +44,7 @@ def _find(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid):
     pbuf = np.empty((4, n_grid))
     J2 = np.empty((2, 2))       # unused: the reference's equilibria are Newton's
     # continue the equilibrium from low flow up to U0_lo
-    status, s, w, V1, V2 = _start(U0_lo, step, H0, scales, m, res, Hbuf, pbuf, J2, 0, False)
+    status, s, w, V1, V2 = _start(U0_lo, step, H0, scales, m, res, Hbuf, pbuf, J2, 0, CENTRAL)
     if status >= 0:
         return status, U0_lo, w, V1, V2
     a = U0_lo
@@ -54,7 +54,7 @@ def _find(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid):
     why = 0
     while b < U0_hi:
         b = min(a + step, U0_hi)
-        s, w, Vb1, Vb2, code = _growth(b, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2, 0, False)
+        s, w, Vb1, Vb2, code = _growth(b, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2, 0, CENTRAL)
         if code != 0 or s > 0:
             found = True
             why = code
@@ -64,7 +64,7 @@ def _find(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid):
     if not found:
         return 0, np.nan, 0.0, Va1, Va2
     # bisection on [a, b]: stable at a; unstable (or no open equilibrium) at b
-    return _bisect(a, b, Va1, Va2, why, tol, H0, scales, m, res, Hbuf, pbuf, J2, False)
+    return _bisect(a, b, Va1, Va2, why, tol, H0, scales, m, res, Hbuf, pbuf, J2, CENTRAL)
 
 
 @dataclass(frozen=True)

@@ -40,24 +40,37 @@ from numba import njit
 
 from ..physics.kernel import kernel
 from ..physics.model import D_SIZE
-from .equilibrium import _equilibrium, _equilibrium_broyden, _rate
+from ..physics.jacobian import derived_for, rate_jacobian
+from .equilibrium import _equilibrium, _equilibrium_broyden, _equilibrium_exact, _rate
+
+
+#: how ``_jacobian`` makes the state matrix: central differences (the reference search), forward
+#: differences, or analytic (``physics/jacobian.py``; forward differences where it is not derived)
+CENTRAL, FORWARD, ANALYTIC = 0, 1, 2
 
 
 @njit(cache=True, inline="always")
-def _jacobian(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, forward=False):
+def _jacobian(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, how=CENTRAL):
     """The 4x4 state matrix about (V1, V2, 0, 0) at U0: central differences (step 1e-5 scale,
-    8 right-hand sides: the reference search) or, with ``forward``, forward differences from the
-    rate at (V1, V2, 0, 0) (step 1e-6 scale, 5 right-hand sides: the fast search).  Forward
-    differences move max Re lambda by about 1e-4 1/s near a threshold (|lambda| ~ 900 1/s), i.e.
-    U0_crit by about 1e-6 m/s, a hundredth of the default ``tol``."""
+    8 right-hand sides: the reference search), with ``how`` FORWARD forward differences from the
+    rate at (V1, V2, 0, 0) (step 1e-6 scale, 5 right-hand sides), with ANALYTIC the rate and
+    ``rate_jacobian`` (about 2.7 right-hand sides' cost; the fast search).  Forward differences
+    move max Re lambda by about 1e-4 1/s near a threshold (|lambda| ~ 900 1/s), i.e. U0_crit by
+    about 1e-6 m/s, a hundredth of the default ``tol``; central ones are good to about 1e-7 of
+    a column, the analytic matrix to rounding."""
     y = np.zeros(4)
     y[0] = V1
     y[1] = V2
     dp = np.empty(4)
     dm = np.empty(4)
     J = np.empty((4, 4))
+    forward = how != CENTRAL
     if forward:
         _rate(y, U0, H0, m, res, Hbuf, pbuf, dm)
+        if how == ANALYTIC:
+            fl, x, a_rest, phi, Phi, c, M, B, K, ct, aw = m
+            if rate_jacobian(y, 0.0, fl, x, phi, Phi, c, M, B, K, ct, aw, res, Hbuf, dm, U0 * H0, 0.0, J):
+                return J
     for j in range(4):
         if forward:
             hstep = 1e-6 * scales[j]
@@ -81,30 +94,48 @@ def _jacobian(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, forward=False):
 
 
 @kernel
-def _growth(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, J2, broyden, forward):
+def _growth(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, J2, broyden, how_):
     """(max Re lambda, its Im, V1, V2, code) at U0 starting the equilibrium from (V1, V2);
-    ``code`` as in _equilibrium; ``forward``: the state matrix by forward differences (the fast
-    search; redone by central ones where |max Re lambda| < 1e-5 |lambda|, so that every sign
-    that decides the bracketing is the reference's) instead of central ones (the reference).  ``broyden``: the equilibrium by ``_equilibrium_broyden`` from
-    the 2x2 block ``J2`` of a nearby state matrix (NaN: none yet, Newton), and ``J2`` is updated
-    in place with this state matrix's block (Newton where Broyden fails); ``broyden`` 0: Newton
-    (the reference search)."""
+    ``code`` as in _equilibrium; ``how_``: the state matrix analytic (ANALYTIC, the fast search),
+    by forward differences (FORWARD, where the analytic one is not derived; redone by central ones
+    where |max Re lambda| < 1e-5 |lambda|, so that every sign that decides the bracketing is the
+    reference's) or by central ones (CENTRAL, the reference).  ``broyden`` 1: the equilibrium by
+    ``_equilibrium_broyden`` from the 2x2 block ``J2`` of a nearby state matrix (NaN: none yet),
+    where that fails by Newton with the analytic Jacobian (``_equilibrium_exact``, ANALYTIC only;
+    both leave the state matrix of their last iterate, so none is made again), and ``J2`` is
+    updated in place with this state matrix's block; whatever fails there is redone by
+    ``_equilibrium``, so that a lost equilibrium is always the reference's verdict; ``broyden`` 2
+    as 1 without that redo (the caller redoes a failure from the reference's own start).
+    ``broyden`` 0: ``_equilibrium`` (the reference search)."""
+    exact = how_ == ANALYTIC and derived_for(m[0], m[10])
+    how = FORWARD if how_ == ANALYTIC and not exact else how_
+    J = np.empty((4, 4))
+    filled = False          # J holds the state matrix already (from the equilibrium's last iterate)
+    code = 1
+    W1, W2 = V1, V2
     if broyden != 0 and np.isfinite(J2[0, 0]):
-        V1, V2, code = _equilibrium_broyden(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf, J2)
-    else:
-        V1, V2, code = _equilibrium(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf)
+        W1, W2, code, filled = _equilibrium_broyden(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf, J2,
+                                                    J, exact)
+    if code != 0 and broyden != 0 and exact:
+        W1, W2, code = _equilibrium_exact(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf, J)
+        filled = code == 0
+    if code != 0 and broyden != 2:      # Newton of the reference: its verdict on a lost equilibrium
+        W1, W2, code = _equilibrium(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf)
+        filled = False
+    V1, V2 = W1, W2
     if code != 0:
         return np.nan, 0.0, V1, V2, code
-    fwd = forward
     s = w = 0.0
     for _ in range(2):      # one call site: the Jacobian is inlined once
-        J = _jacobian(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, fwd)
+        if not filled:
+            J = _jacobian(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, how)
+        filled = False
         s, w = _leading(J)
         # close to a crossing the sign of max Re lambda decides: there the central differences
         # (forward ones are off by up to ~1e-6 |lambda|; this margin is 10 times that)
-        if not fwd or abs(s) >= 1e-5 * np.sqrt(s * s + w * w):
+        if how != FORWARD or abs(s) >= 1e-5 * np.sqrt(s * s + w * w):
             break
-        fwd = False
+        how = CENTRAL
     if broyden != 0:
         for i in range(2):      # element by element: a slice copy compiles numba's shape-error formatting
             for j in range(2):
@@ -183,7 +214,7 @@ def _find_fast(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid, max_stride):
     Hbuf = np.empty(n_grid)
     pbuf = np.empty((4, n_grid))
     J2 = np.full((2, 2), np.nan)      # the last state matrix's block d(V'')/dV, for the equilibria
-    fw = True                         # the state matrix by forward differences
+    fw = ANALYTIC                     # the state matrix: analytic (forward differences where not derived)
     status, s, w, V1, V2 = _start(U0_lo, step, H0, scales, m, res, Hbuf, pbuf, J2, 1, fw)
     if status >= 0:
         return status, U0_lo, w, V1, V2
@@ -209,7 +240,7 @@ def _find_fast(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid, max_stride):
             g1, g2 = Va1 + f * (Va1 - Vp1), Va2 + f * (Va2 - Vp2)
         # a failure on a stride or from a predictor is redone below the reference's way
         redo = k > 1 or g1 != Va1 or g2 != Va2
-        sb, wb, Vb1, Vb2, code = _growth(b, g1, g2, H0, scales, m, res, Hbuf, pbuf, J2, 1, fw)
+        sb, wb, Vb1, Vb2, code = _growth(b, g1, g2, H0, scales, m, res, Hbuf, pbuf, J2, 2 if redo else 1, fw)
         if code != 0 and redo:
             # redo the reference's way: one lattice step, continued from a's equilibrium
             if k > 1:
@@ -248,7 +279,7 @@ def _refine(a, sa, Va1, Va2, b, sb, Vb1, Vb2, J2, step, tol, H0, scales, m, res,
             x = max(hi - 2 * d, 0.5 * (lo + hi))
         t = (x - lo) / (hi - lo)
         s, w, V1, V2, code = _growth(x, Vl1 + t * (Vh1 - Vl1), Vl2 + t * (Vh2 - Vl2), H0, scales, m, res, Hbuf,
-                                     pbuf, J2, 1, fw)     # failing: Newton from the stable side
+                                     pbuf, J2, 2, fw)     # failing: Newton from the stable side
         if code != 0:
             s, w, V1, V2, code = _growth(x, Vl1, Vl2, H0, scales, m, res, Hbuf, pbuf, J2, 0, fw)
         if code != 0:       # the equilibrium is lost inside: the reference's bisection, from the lattice
