@@ -48,7 +48,7 @@ def test_fast_search_agrees_with_reference_on_a_small_grid():
     assert np.mean(np.array(rel) == 0.0) >= 0.8
     for r, f in pairs:
         if r.kind == "flutter" and f.U0_crit == r.U0_crit:
-            # V to 1e-12; the state matrix by forward differences (1e-6) against central ones (1e-5)
+            # V to 1e-12; the state matrix analytic against central differences (1e-5)
             assert f.f_crit == pytest.approx(r.f_crit, rel=5e-6)   # measured: <= 1.1e-6
             assert f.P_sub_crit == pytest.approx(r.P_sub_crit, rel=1e-7)
 

@@ -1,12 +1,16 @@
 """The compiled threshold search: growth rate at one U0 and the fast bracketing that finds U0_crit.
 
 ``_growth(U0, ...)`` is the largest real part of the eigenvalues of the 4x4 state matrix about the
-static equilibrium at U0 (central differences of the compiled right-hand side, as ``linearise``).
+static equilibrium at U0: for the reference search central differences of the compiled right-hand
+side (as ``linearise``), for the fast one the analytic Jacobian (``physics/jacobian.py``; forward
+differences where it is not derived), which also serves Newton's and Broyden's 2x2 block.
 
 ``_find_fast`` returns what the reference search ``threshold._find`` (a scan of the fixed lattice
 U0_lo + k scan_step, then bisection to ``tol``) returns, with about a third of its eigen-solves:
 
-* the equilibrium is continued in U0 with a secant predictor (Newton then needs fewer steps);
+* the equilibrium is continued in U0 with a secant predictor (Newton then needs fewer steps),
+  solved by Broyden's method from the last state matrix's block, else by Newton with the
+  analytic block; the last iterate's analytic matrix is the state matrix (no further pass);
 * the scan visits the same lattice but skips lattice points where the linear extrapolation of
   max Re lambda through the last two points puts the crossing further ahead (at most
   ``max_stride`` points at a time; half as many where max Re lambda is falling and on the
@@ -38,9 +42,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..physics.jacobian import derived_for, rate_jacobian
 from ..physics.kernel import kernel
 from ..physics.model import D_SIZE
-from ..physics.jacobian import derived_for, rate_jacobian
 from .equilibrium import _equilibrium, _equilibrium_broyden, _equilibrium_exact, _rate
 
 
