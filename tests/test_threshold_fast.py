@@ -10,9 +10,9 @@ import pytest
 from phonation_sweep.physics.model import D_SIZE, Model
 from phonation_sweep.physics.params import ParameterError
 from phonation_sweep.physics.presets import get_preset
-from phonation_sweep.solvers.equilibrium import _equilibrium, _equilibrium_broyden, _scales
+from phonation_sweep.solvers.equilibrium import _equilibrium, _equilibrium_broyden, _equilibrium_exact, _scales
 from phonation_sweep.solvers.threshold import find_threshold
-from phonation_sweep.solvers.threshold_search import _jacobian
+from phonation_sweep.solvers.threshold_search import ANALYTIC, CENTRAL, _jacobian
 
 
 def _both(eta_values, gap_values, **kw):
@@ -73,6 +73,28 @@ def test_broyden_equilibrium_equals_newton():
                                  np.empty((4, 4)), False)
         assert W[2] == B[2] == 0
         assert abs(W[0] - B[0]) <= 1e-10 * sc[0] and abs(W[1] - B[1]) <= 1e-10 * sc[1]
+
+
+def test_newton_with_the_analytic_jacobian_equals_newton():
+    # _equilibrium_exact: the reference's Newton with the analytic 2x2 block; the state matrix it
+    # leaves (at its last iterate) is the analytic one at the returned point, and central
+    # differences (the reference's state matrix) agree with it
+    model = Model.from_params(get_preset("sidlof2005"))
+    sc = _scales(model)
+    m = model.kernel_args()
+    n = model.geometry.x.shape[0]
+    res, Hbuf, pbuf = np.zeros(D_SIZE), np.empty(n), np.empty((4, n))
+    for U, start in ((0.5, (0.0, 0.0)), (1.9, (0.0, 0.0)), (2.2, (0.0, 0.0))):
+        W = _equilibrium(U, *start, model.flow_factor, sc[0], sc[1], m, res, Hbuf, pbuf)
+        J = np.empty((4, 4))
+        E = _equilibrium_exact(U, *start, model.flow_factor, sc[0], sc[1], m, res, Hbuf, pbuf, J)
+        assert W[2] == E[2] == 0
+        assert abs(W[0] - E[0]) <= 1e-10 * sc[0] and abs(W[1] - E[1]) <= 1e-10 * sc[1]
+        Ja = _jacobian(U, E[0], E[1], model.flow_factor, sc, m, res, Hbuf, pbuf, ANALYTIC)
+        Jc = _jacobian(U, E[0], E[1], model.flow_factor, sc, m, res, Hbuf, pbuf, CENTRAL)
+        scale = np.abs(Jc).max(axis=0)
+        assert np.all(np.abs(J - Ja) <= 1e-8 * scale)     # 1e-12 of the scales away
+        assert np.all(np.abs(Ja - Jc) <= 1e-6 * scale)
 
 
 def test_unknown_search_is_one_clear_error():
