@@ -22,7 +22,9 @@ U0_lo + k scan_step, then bisection to ``tol``) returns, with about a third of i
   with it to rounding wherever max Re lambda crosses zero once inside the interval found.
 
 A lattice point where the equilibrium is lost (fold, closure) is never skipped over: such a
-stride is redone one lattice step at a time and bisected exactly as the reference does.  What a
+stride is redone one lattice step at a time and bisected exactly as the reference does; the
+strides after it stop short of the point lost (each failed stride costs Newton's 40 damped
+iterations), which that point's own lattice step then asks the reference's Newton about.  What a
 skip can miss is an instability window narrower than ``max_stride`` scan steps that the
 reference's scan resolves; ``benchmarks/bench_threshold.py`` and the slow test in
 ``tests/test_threshold_fast.py`` compare both searches over a grid.
@@ -225,6 +227,7 @@ def _find_fast(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid, max_stride):
     a, sa, Va1, Va2 = U0_lo, s, V1, V2
     Up, sp, Vp1, Vp2 = np.nan, np.nan, V1, V2     # the previous lattice point evaluated
     force_one = False
+    U_lost = np.inf         # the lowest stride's end where the equilibrium was lost (a fold ahead)
     while a < U0_hi:
         # no slope yet, or max Re lambda falling: no crossing in sight, but a falling mode often
         # meets a rising one (coupled-mode flutter) soon after, so half the largest stride
@@ -235,28 +238,40 @@ def _find_fast(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid, max_stride):
                 k = max(int(min((Ur - a) / step, max_stride)), 1)
         force_one = False
         b = a
+        kk = 0          # lattice steps taken: never onto or past a point lost from a stride before
         for _ in range(k):
-            b = _lattice_next(b, step, U0_hi)
+            nb = _lattice_next(b, step, U0_hi)
+            if kk > 0 and nb >= U_lost:
+                break
+            b = nb
+            kk += 1
         # secant predictor of the equilibrium at b
         g1, g2 = Va1, Va2
         if np.isfinite(Up) and a > Up:
             f = (b - a) / (a - Up)
             g1, g2 = Va1 + f * (Va1 - Vp1), Va2 + f * (Va2 - Vp2)
         # a failure on a stride or from a predictor is redone below the reference's way
-        redo = k > 1 or g1 != Va1 or g2 != Va2
-        sb, wb, Vb1, Vb2, code = _growth(b, g1, g2, H0, scales, m, res, Hbuf, pbuf, J2, 2 if redo else 1, fw)
-        if code != 0 and redo:
-            # redo the reference's way: one lattice step, continued from a's equilibrium
-            if k > 1:
-                force_one = True
-                continue
+        redo = kk > 1 or g1 != Va1 or g2 != Va2
+        if b >= U_lost:
+            # lost from a stride's predictor before: one lattice step the reference's way at once
             sb, wb, Vb1, Vb2, code = _growth(b, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2, 0, fw)
+        else:
+            sb, wb, Vb1, Vb2, code = _growth(b, g1, g2, H0, scales, m, res, Hbuf, pbuf, J2, 2 if redo else 1, fw)
+            if code != 0 and redo:
+                # redo the reference's way: one lattice step, continued from a's equilibrium
+                if kk > 1:
+                    force_one = True
+                    U_lost = b
+                    continue
+                sb, wb, Vb1, Vb2, code = _growth(b, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2, 0, fw)
         if code != 0:
             return _bisect(a, b, Va1, Va2, code, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw)
         if sb > 0:
             return _refine(a, sa, Va1, Va2, b, sb, Vb1, Vb2, J2, step, tol, H0, scales, m, res, Hbuf, pbuf, fw)
         Up, sp, Vp1, Vp2 = a, sa, Va1, Va2
         a, sa, Va1, Va2 = b, sb, Vb1, Vb2
+        if a >= U_lost:     # the equilibrium was there after all (a bad predictor): stride on
+            U_lost = np.inf
     return 0, np.nan, 0.0, Va1, Va2
 
 
