@@ -58,12 +58,15 @@ def test_fast_search_with_a_coarse_tolerance_and_scan_step():
     _check(pairs, 1e-3)
 
 
-def test_broyden_equilibrium_equals_newton():
+def _kernel_arrays():
+    """The preset's model, scales, kernel arguments and work arrays for calling the equilibria."""
     model = Model.from_params(get_preset("sidlof2005"))
-    sc = _scales(model)
-    m = model.kernel_args()
     n = model.geometry.x.shape[0]
-    res, Hbuf, pbuf = np.zeros(D_SIZE), np.empty(n), np.empty((4, n))
+    return model, _scales(model), model.kernel_args(), np.zeros(D_SIZE), np.empty(n), np.empty((4, n))
+
+
+def test_broyden_equilibrium_equals_newton():
+    model, sc, m, res, Hbuf, pbuf = _kernel_arrays()
     V1, V2, code = _equilibrium(1.9, 0.0, 0.0, model.flow_factor, sc[0], sc[1], m, res, Hbuf, pbuf)
     assert code == 0
     J2 = _jacobian(1.9, V1, V2, model.flow_factor, sc, m, res, Hbuf, pbuf)[2:4, 0:2].copy()
@@ -79,11 +82,7 @@ def test_newton_with_the_analytic_jacobian_equals_newton():
     # _equilibrium_exact: the reference's Newton with the analytic 2x2 block; the state matrix it
     # leaves (at its last iterate) is the analytic one at the returned point, and central
     # differences (the reference's state matrix) agree with it
-    model = Model.from_params(get_preset("sidlof2005"))
-    sc = _scales(model)
-    m = model.kernel_args()
-    n = model.geometry.x.shape[0]
-    res, Hbuf, pbuf = np.zeros(D_SIZE), np.empty(n), np.empty((4, n))
+    model, sc, m, res, Hbuf, pbuf = _kernel_arrays()
     for U, start in ((0.5, (0.0, 0.0)), (1.9, (0.0, 0.0)), (2.2, (0.0, 0.0))):
         W = _equilibrium(U, *start, model.flow_factor, sc[0], sc[1], m, res, Hbuf, pbuf)
         J = np.empty((4, 4))

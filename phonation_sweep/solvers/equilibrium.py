@@ -43,22 +43,34 @@ def _equilibrium(U0, V1, V2, H0, scale1, scale2, m, res, Hbuf, pbuf):
             y[j] -= hstep
             J[0, j] = (dy2[2] - r1) / hstep
             J[1, j] = (dy2[3] - r2) / hstep
-        det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
-        if det == 0.0 or not np.isfinite(det):
-            return V1, V2, 1
-        d1 = -(J[1, 1] * r1 - J[0, 1] * r2) / det
-        d2 = -(J[0, 0] * r2 - J[1, 0] * r1) / det
-        # damp steps that would close the channel
-        lim = 0.3 * res[6]
-        mag = abs(d2) + abs(d1) * scale2 / scale1
-        if mag > lim:
-            d1 *= lim / mag
-            d2 *= lim / mag
-        V1 += d1
-        V2 += d2
-        if abs(d1) < 1e-12 * scale1 and abs(d2) < 1e-12 * scale2:
-            return V1, V2, 0
+        V1, V2, code = _newton_step(V1, V2, J[0, 0], J[0, 1], J[1, 0], J[1, 1], r1, r2, res[6], scale1, scale2)
+        if code >= 0:
+            return V1, V2, code
     return V1, V2, 1
+
+
+@njit(cache=True, inline="always")
+def _newton_step(V1, V2, j11, j12, j21, j22, r1, r2, g, scale1, scale2):
+    """One damped Newton step on the accelerations (r1, r2) with the 2x2 Jacobian (j..): returns
+    (V1, V2, code) with code 0 converged (a step below 1e-12 of the scales), 1 a singular matrix
+    (V unchanged), -1 go on.  A step that would move either end of the body by more than 0.3 of
+    the gap g is shortened to that."""
+    det = j11 * j22 - j12 * j21
+    if det == 0.0 or not np.isfinite(det):
+        return V1, V2, 1
+    d1 = -(j22 * r1 - j12 * r2) / det
+    d2 = -(j11 * r2 - j21 * r1) / det
+    # damp steps that would close the channel
+    lim = 0.3 * g
+    mag = abs(d2) + abs(d1) * scale2 / scale1
+    if mag > lim:
+        d1 *= lim / mag
+        d2 *= lim / mag
+    V1 += d1
+    V2 += d2
+    if abs(d1) < 1e-12 * scale1 and abs(d2) < 1e-12 * scale2:
+        return V1, V2, 0
+    return V1, V2, -1
 
 
 @njit(cache=True, inline="always")
@@ -85,21 +97,10 @@ def _equilibrium_exact(U0, V1, V2, H0, scale1, scale2, m, res, Hbuf, pbuf, J):
         if res[13] < 0.5 or res[6] <= gc:   # closed: no open-glottis equilibrium here
             return V1, V2, 2
         rate_jacobian(y, 0.0, fl, x, phi, Phi, c, M, B, K, ct, aw, res, Hbuf, dy, U0 * H0, 0.0, J)
-        j11, j12, j21, j22 = J[2, 0], J[2, 1], J[3, 0], J[3, 1]
-        det = j11 * j22 - j12 * j21
-        if det == 0.0 or not np.isfinite(det):
-            return V1, V2, 1
-        d1 = -(j22 * dy[2] - j12 * dy[3]) / det
-        d2 = -(j11 * dy[3] - j21 * dy[2]) / det
-        lim = 0.3 * res[6]      # damp steps that would close the channel (as _equilibrium)
-        mag = abs(d2) + abs(d1) * scale2 / scale1
-        if mag > lim:
-            d1 *= lim / mag
-            d2 *= lim / mag
-        V1 += d1
-        V2 += d2
-        if abs(d1) < 1e-12 * scale1 and abs(d2) < 1e-12 * scale2:
-            return V1, V2, 0
+        V1, V2, code = _newton_step(V1, V2, J[2, 0], J[2, 1], J[3, 0], J[3, 1], dy[2], dy[3], res[6], scale1,
+                                    scale2)
+        if code >= 0:
+            return V1, V2, code
     return V1, V2, 1
 
 
