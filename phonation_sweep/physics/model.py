@@ -148,7 +148,7 @@ def derivative(y, Qin, Qin_dot, P_static, phase, fl, x, a_rest, phi, Phi, c, M, 
         dy[5] = aw[AW_KCAV] * 2.0 * fl[FL_H] * (Qin - y[4])
 
 
-@kernel
+@kernel(by_address=True)
 def evaluate(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, dy):
     """``derivative`` at time t for the drive U0(t) = U0a + U0rate t, the model arrays packed as
     ``m`` (Model.kernel_args()) and the closed-phase static pressure ps2 U0^2 + ps1 U0.

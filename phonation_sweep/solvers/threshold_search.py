@@ -80,7 +80,7 @@ def _jacobian(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, forward=False):
     return J
 
 
-@kernel
+@kernel(by_address=True)
 def _growth(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, J2, broyden, forward):
     """(max Re lambda, its Im, V1, V2, code) at U0 starting the equilibrium from (V1, V2);
     ``code`` as in _equilibrium; ``forward``: the state matrix by forward differences (the fast
