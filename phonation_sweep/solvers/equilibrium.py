@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..physics.kernel import kernel
 from ..physics.model import D_SIZE, Model, evaluate
 
 
@@ -13,7 +14,7 @@ def _rate(y, U0, H0, m, res, Hbuf, pbuf, dy):
     evaluate(y, 0.0, U0, 0.0, H0, 0.0, 0.0, 1, m, res, Hbuf, pbuf, dy)
 
 
-@njit(cache=True, inline="always")
+@kernel(by_address=True)
 def _equilibrium(U0, V1, V2, H0, scale1, scale2, m, res, Hbuf, pbuf):
     """Newton on the accelerations at rest velocity; returns (V1, V2, code): code 0 converged,
     1 no convergence (no equilibrium nearby: the static branch has folded), 2 the equilibrium
