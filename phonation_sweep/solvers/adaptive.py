@@ -103,7 +103,7 @@ def _lagrange4(tk, tn, dn, out):
             out[r] += lj * dn[j, r]
 
 
-@kernel
+@kernel(by_address=True)
 def _store(i, t, y, w, phase, U0a, U0rate, QF, ps2, ps1, m, res, Hbuf, pbuf, dy, ts, ys, ws, phases, dg):
     """Store sample i at (t, y) with its diagnostics (one rate evaluation; NaN if not finite)."""
     ts[i] = t

@@ -49,7 +49,7 @@ ORDER_LOW = 4
 N_STAGE = 7
 
 
-@kernel
+@kernel(by_address=True)
 def dp_step(y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, K, PW, tmp, out, err, dw):
     """One Dormand-Prince step of size h from (t, y) with the first stage K[0] (rate at y) and its
     powers PW[0] given.  Fills the stages K[1..6] and their powers PW (aero, damping) [W];

@@ -6,7 +6,7 @@ from ..physics.model import evaluate
 from .stiff_step import _power
 
 
-@kernel
+@kernel(by_address=True)
 def _rk4(y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1, k2, k3, k4, tmp, out, dw, p1,
          k1_ready):
     """One RK4 step of size h; ``dw`` receives the step's aerodynamic work and damping loss [J]

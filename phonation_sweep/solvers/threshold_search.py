@@ -32,6 +32,9 @@ the reference's in 19 (13 before the inlining); a finer split compiled slower st
 was a second copy of ``_growth`` (``broyden`` passed as the literals True and False) and of the
 whole right-hand side below it (``_rate`` passing the literal ``phase=1``): ``@kernel``
 (``physics/kernel.py``) compiles one specialisation per kernel, and the flag is a runtime branch.
+Since then the right-hand side ``evaluate``, ``_equilibrium`` and ``_growth`` are
+``@kernel(by_address=True)``: compiled once and called by symbol, not linked into each caller, so
+Newton is no longer inlined (``_equilibrium_broyden``, ``_rate`` and the Jacobian still are).
 """
 from __future__ import annotations
 
