@@ -145,10 +145,13 @@ def print_json(obj) -> None:
 def compile_note(*kernels) -> str | None:
     """``compiling the solver ...`` when one of the compiled functions ``kernels`` (the entry
     kernels a command calls, e.g. ``adaptive.integrate_adaptive``) is neither compiled in this
-    process nor in numba's on-disk cache yet, so the first run's silence is explained."""
+    process nor in numba's on-disk cache yet, so the first run's silence is explained.  The
+    right-hand side ``evaluate`` is always asked too: it is called by address, not linked into
+    the entry kernels' cached code, so it compiles on its own after a change to the model."""
     from ..physics.kernel import is_cached
+    from ..physics.model import evaluate
 
-    if all(is_cached(k) for k in kernels):
+    if all(is_cached(k) for k in (*kernels, evaluate)):
         return None
     return ("compiling the solver (first run only: numba compiles the kernels once and caches them; "
             "minutes on 2 cores, with no progress meanwhile; docs/sweeps.md lists measured times)...")
