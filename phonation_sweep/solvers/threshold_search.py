@@ -38,6 +38,9 @@ the reference's in 19 (13 before the inlining); a finer split compiled slower st
 was a second copy of ``_growth`` (``broyden`` passed as the literals True and False) and of the
 whole right-hand side below it (``_rate`` passing the literal ``phase=1``): ``@kernel``
 (``physics/kernel.py``) compiles one specialisation per kernel, and the flag is a runtime branch.
+Since then the right-hand side ``evaluate``, ``_equilibrium`` and ``_growth`` are
+``@kernel(by_address=True)``: compiled once and called by symbol, not linked into each caller, so
+Newton is no longer inlined (``_equilibrium_broyden``, ``_rate`` and the Jacobian still are).
 """
 from __future__ import annotations
 
@@ -99,7 +102,7 @@ def _jacobian(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, how=CENTRAL):
     return J
 
 
-@kernel
+@kernel(by_address=True)
 def _growth(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, J2, broyden, how_):
     """(max Re lambda, its Im, V1, V2, code) at U0 starting the equilibrium from (V1, V2);
     ``code`` as in _equilibrium; ``how_``: the state matrix analytic (ANALYTIC, the fast search),
