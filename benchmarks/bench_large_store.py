@@ -39,6 +39,18 @@ def study_toml(path: Path, points: int) -> tuple[Path, int]:
     return path, side * side
 
 
+#: issue 19's goal for the client's peak resident memory at 10^6 points [MB]
+GOAL_MB = 400
+
+
+def goal_verdict(client_mb: float, n: int) -> str:
+    """Whether ``client_mb`` meets issue 19's goal (<= :data:`GOAL_MB` at 10^6 points), in words."""
+    if n < 1_000_000:
+        return f"the goal of {GOAL_MB} MB is set for 10^6 points"
+    return (f"{'meets' if client_mb <= GOAL_MB else 'misses'} issue 19's goal of at most {GOAL_MB} MB "
+            f"at 10^6 points")
+
+
 def records(store: Path) -> int:
     d = store / "chunk_record" / "c"
     return len(list(d.iterdir())) if d.is_dir() else 0
@@ -129,6 +141,7 @@ def main(argv=None) -> int:
         from airways_tables import write_blocks
 
         load1 = os.getloadavg()[0]
+        client = max(first["client"], second["client"])
         write_blocks({"large_store": (
             f"Measured with `benchmarks/bench_large_store.py --points {args.points} --workers {args.workers} --write` "
             f"(the real threshold solver, load average {load0:.0f}-{load1:.0f} on {os.cpu_count()} cores shared with "
@@ -137,7 +150,8 @@ def main(argv=None) -> int:
             f"({'nothing redone' if not redone else '; '.join(redone)}).  Wall time {first['wall']:.0f} s + "
             f"{second['wall']:.0f} s, i.e. {1e3 * total * args.workers / n:.0f} ms of worker time per point under "
             f"this load (each run includes starting the cluster); peak resident memory of the client "
-            f"{max(first['client'], second['client']):.0f} MB, of a worker {max(first['worker'], second['worker']):.0f} MB; "
+            f"{client:.0f} MB ({goal_verdict(client, n)}), of a worker "
+            f"{max(first['worker'], second['worker']):.0f} MB; "
             f"the finished store: {len(files)} files, {size / 1e6:.2f} MB, {size / n:.1f} B per point; "
             f"`open_cube` and a mean over all points, every chunk checked: {t_open:.1f} s, +{rss_open:.0f} MB.")})
     return 0 if ok else 1

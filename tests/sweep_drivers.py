@@ -29,6 +29,21 @@ def cheap_point(study, values, delay: float = 0.0):
             "P_sub_crit": 1.0}
 
 
+#: the text of a divergence point of the threshold solver (solvers/threshold.py), as long as the real one
+DIVERGENCE_MESSAGE = "the static equilibrium branch folds (no equilibrium beyond U0_crit)"
+
+
+def point_with_messages(study, values):
+    """:func:`cheap_point`, but with a message at about 7 % of the points of the
+    ``bench_large_store`` grid (eta > 3.8: divergence, as the real solver gives at one edge of the
+    map), so that the cube has a message table of the real one's size (80k entries at 10^6 points)."""
+    res = cheap_point(study, values)
+    if values["eta"] > 3.8:
+        res.update(kind="divergence", criticality="n/a (divergence)", f_crit=float("nan"),
+                   message=DIVERGENCE_MESSAGE)
+    return res
+
+
 def main(argv: list[str]) -> int:
     out, chunk_size, delay = argv[0], int(argv[1]), float(argv[2])
     run_sweep(study(chunk_size), out, serial=True, progress=False,

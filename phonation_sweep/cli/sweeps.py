@@ -47,7 +47,7 @@ def _cmd_sweep(args) -> int:
         if plan.up_to_date:
             print(f"{out}: up to date with {args.study} (spec {study.spec_hash}, same code, every checksum "
                   f"verified), reused; --force recomputes")
-            print(f"{out}: {sweep_summary(out)}")
+            print(f"{out}: {sweep_summary(out, checked=True)}")   # (just verified whole)
             return 0
         from ..solvers.threshold_search import _find_fast     # the flow inlet's compiled search
 

@@ -9,6 +9,10 @@
   none given, dask's configuration (``distributed.comm.tls.*``) applies as in any dask client.
 * :func:`connect` opens the client to an existing scheduler (``tcp://`` or ``tls://``) and turns
   a scheduler whose certificate does not verify, or one that cannot be reached, into one line.
+* :func:`short_message_logs`: both shorten dask's logs of recent messages (a debugging aid), which
+  would otherwise keep the last 1000 batches sent over each connection, each task's study with
+  them: the memory of the sweep's process (and a local cluster's scheduler in it) grew with the
+  size of the study's axes times 1000 per worker.
 
 Workers execute the study's point function, and a client unpickles what the scheduler sends:
 connect only to a cluster you trust (docs/sweeps.md, "Security").
@@ -19,6 +23,20 @@ import re
 import ssl
 
 LOOPBACK = "127.0.0.1"
+#: batches of messages dask keeps per connection for debugging (its default: 1000)
+MESSAGE_LOG_LENGTH = 10
+
+
+def short_message_logs() -> None:
+    """Set dask's ``distributed.admin.low-level-log-length`` to :data:`MESSAGE_LOG_LENGTH` in this
+    process (before a cluster or a client is made: each connection reads it when it is opened;
+    a local cluster's nannies hand it to their worker processes).  Each logged batch of messages
+    to a worker holds its tasks, and each of our tasks carries the study (about 100 kB in memory
+    for two axes of 1000 values): with dask's default the client's process held up to 1000 of
+    them per worker."""
+    import dask
+
+    dask.config.set({"distributed.admin.low-level-log-length": MESSAGE_LOG_LENGTH})
 
 
 class ClusterError(RuntimeError):
@@ -42,11 +60,13 @@ def local_cluster(workers: int, dashboard: str | None = None):
     """A LocalCluster of ``workers`` single-threaded worker processes, every listener on 127.0.0.1
     (the scheduler, the nannies in this process, the worker processes, and the small HTTP servers
     dask gives each of them for health and metrics, on free ports); the scheduler's dashboard only
-    if ``dashboard`` gives its address (:func:`dashboard_address`), the workers' never."""
+    if ``dashboard`` gives its address (:func:`dashboard_address`), the workers' never; dask's
+    message logs short (:func:`short_message_logs`)."""
     import logging
 
     from distributed import LocalCluster
 
+    short_message_logs()
     if dashboard is None:   # dask's HTTP server (health, metrics) stays, on a free loopback port
         http = {"dashboard_address": None, "scheduler_kwargs": {"dashboard": False,
                                                                 "dashboard_address": f"{LOOPBACK}:0"}}
@@ -113,6 +133,7 @@ def connect(scheduler: str, security=None, timeout: str = "20s"):
             sec.get_connection_args("client")
         except (OSError, ValueError) as exc:   # ssl.SSLError is an OSError
             raise ClusterError(f"the TLS configuration for {scheduler!r} cannot be used: {_reason(exc)}") from None
+    short_message_logs()
     try:
         return Client(scheduler, security=security, timeout=timeout)
     except (OSError, TimeoutError) as exc:

@@ -173,7 +173,6 @@ def _collect(client, ac, saver, engine, prog, poll, clock, no_worker_wait) -> No
     last_done = last_check = clock()
     no_workers_since = None
     durations: list[float] = []
-    probe = True
 
     def waiting(extra: float) -> None:    # a result held by a worker that does not answer
         if durations and clock() - last_done > max(STALL_FACTOR * statistics.median(durations), STALL_MIN):
@@ -182,7 +181,8 @@ def _collect(client, ac, saver, engine, prog, poll, clock, no_worker_wait) -> No
     while not ac.is_empty():
         if ac.has_ready():
             batch = ac.next_batch(block=False)
-            lost = _suspicious_keys(client, [f.key for f in batch]) if probe else set()
+            # asked before the futures are released (then the scheduler forgets the tasks)
+            lost = _suspicious_keys(client, [f.key for f in batch])
             for fut in batch:
                 res = _result(fut, client, waiting)
                 was_lost = fut.key in lost

@@ -153,16 +153,37 @@ class Layout:
         return out
 
 
+class MessageTableBuilder:
+    """The message table built chunk by chunk (:meth:`add` in the order of the chunks' points):
+    each chunk's entries are kept as int32 arrays at once, so the memory is 12 bytes per entry
+    plus the distinct texts, not a Python object per entry."""
+
+    def __init__(self):
+        self.texts: dict[str, int] = {}
+        self.parts: list[np.ndarray] = []
+
+    def add(self, start: int, messages: Iterable[tuple[int, int, str]]) -> None:
+        """Entries ``(local point index, run index or -1, text)`` of a chunk starting at flat point
+        ``start`` (after every chunk of lower points)."""
+        ms = sorted(messages, key=lambda e: (e[0], e[1]))
+        if ms:
+            rows = [(start + int(i), int(j), self.texts.setdefault(str(t), len(self.texts))) for i, j, t in ms]
+            self.parts.append(np.array(rows, dtype=np.int32).reshape(-1, 3))
+
+    def table(self) -> dict[str, np.ndarray]:
+        a = np.concatenate(self.parts) if self.parts else np.empty((0, 3), dtype=np.int32)
+        return {"message": np.array(list(self.texts), dtype=object),
+                "message_point": np.ascontiguousarray(a[:, 0]),   # CF 1.8: no int64
+                "message_run": np.ascontiguousarray(a[:, 1]),
+                "message_id": np.ascontiguousarray(a[:, 2])}
+
+
 def message_table(entries: Iterable[tuple[int, int, str]]) -> dict[str, np.ndarray]:
     """The message table of ``(flat point index, run index or -1, text)`` entries, sorted by point
     and run, texts deduplicated in order of first appearance."""
-    entries = sorted(entries, key=lambda e: (e[0], e[1]))
-    texts: dict[str, int] = {}
-    ids = [texts.setdefault(t, len(texts)) for _, _, t in entries]
-    return {"message": np.array(list(texts), dtype=object),
-            "message_point": np.array([e[0] for e in entries], dtype=np.int32),  # CF 1.8: no int64
-            "message_run": np.array([e[1] for e in entries], dtype=np.int32),
-            "message_id": np.array(ids, dtype=np.int32)}
+    b = MessageTableBuilder()
+    b.add(0, entries)
+    return b.table()
 
 
 def variable_attrs(study) -> dict[str, dict[str, Any]]:

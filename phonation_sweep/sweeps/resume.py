@@ -52,7 +52,8 @@ class Identity:
 
 
 def identify(out: str | os.PathLike) -> Identity:
-    """Read the identity of the cube or store at ``out`` (which exists)."""
+    """Read the identity of the cube or store at ``out`` (which exists; an interrupted swap of a
+    ``.zarr`` result's shards already recovered, see :func:`prepare_output`)."""
     from .sweep import is_zarr_result
 
     out = Path(out)
@@ -60,9 +61,6 @@ def identify(out: str | os.PathLike) -> Identity:
         if is_zarr_result(out):
             import zarr
 
-            from .shards import recover
-
-            recover(out)
             if not (out / "zarr.json").exists():
                 return Identity(False, reason="a directory that is not a zarr store")
             g = zarr.open_group(str(out), mode="r")

@@ -8,9 +8,11 @@ Layout (flat over the points of the study, in C order; one zarr chunk = one swee
     <store>/chunk_record           one JSON text per chunk (dim chunk), written after its data
 
 A chunk's record holds the spec hash, chunk index, point range, completeness, the engine that
-computed it, its messages and the SHA-256 of its arrays as written.  A chunk counts as done only if
-its record parses, names this study and chunk, and its arrays read back (decompress) with the
-recorded digest and every status set; anything else (a truncated, empty or random-bytes file, a
+computed it, its messages and the checksum of each of its arrays as written
+(:func:`checksums.chunk_checksums`, the same that travel with the finished cube).  A chunk counts
+as done only if its record parses, names this study and chunk, and its arrays read back
+(decompress) with the recorded checksums (which cover the point index, so every status was set
+when it was written); anything else (a truncated, empty or random-bytes file, a
 chunk copied from elsewhere, a short array) is reported by :meth:`CheckpointStore.verify` and the
 chunk is computed again.
 
@@ -19,7 +21,6 @@ Only the client writes here: workers return their chunk's arrays (:class:`ChunkR
 from __future__ import annotations
 
 import asyncio
-import hashlib
 import json
 import os
 import shutil
@@ -31,7 +32,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .checksums import CUBE_FORMAT, chunk_checksums, table_checksums
-from .cube import UNSET, Layout, message_table
+from .cube import UNSET, Layout, MessageTableBuilder
 
 
 class StoreError(RuntimeError):
@@ -54,14 +55,6 @@ class ChunkResult:
     @property
     def n(self) -> int:
         return len(self.flat_index)
-
-
-def _digest(flat_index: np.ndarray, arrays: dict[str, np.ndarray], names: list[str]) -> str:
-    h = hashlib.sha256(np.ascontiguousarray(flat_index, dtype=np.int64).tobytes())
-    for v in names:
-        a = np.ascontiguousarray(arrays[v])
-        h.update(v.encode() + str(a.dtype).encode() + str(a.shape).encode() + a.tobytes())
-    return h.hexdigest()
 
 
 class CheckpointStore:
@@ -184,7 +177,6 @@ class CheckpointStore:
         self._set(sl, {**{v: res.arrays[v] for v in self.names}, "flat_index": res.flat_index})
         record = {"spec_hash": st.spec_hash, "chunk": k, "start": want.start, "stop": want.stop,
                   "complete": True, "engine": engine, "messages": [list(m) for m in res.messages],
-                  "sha256": _digest(res.flat_index, res.arrays, self.names),
                   "checksums": chunk_checksums(k, {**res.arrays, "flat_index": res.flat_index},
                                                self.names + ["flat_index"])}
         if redone:
@@ -234,11 +226,19 @@ class CheckpointStore:
         flat = arrays.pop("flat_index")
         if not np.array_equal(flat, np.arange(want.start, want.stop)):
             raise ValueError("its points are not the chunk's points")
-        if _digest(flat, arrays, self.names) != rec.get("sha256"):
-            raise ValueError("its arrays do not match the recorded checksum")
+        self._check_sums(k, rec, {**arrays, "flat_index": flat})
         if (arrays["status"] == UNSET).any():
             raise ValueError("a point has no status")
         return rec, flat, arrays
+
+    def _check_sums(self, k: int, rec: dict, arrays: dict[str, np.ndarray]) -> None:
+        """ValueError if chunk ``k``'s ``arrays`` (with ``flat_index``) do not match its record."""
+        want = rec.get("checksums")
+        if not isinstance(want, dict):
+            raise ValueError("its record has no checksums (written by an older phonation_sweep)")
+        bad = [v for v, s in chunk_checksums(k, arrays, self.names + ["flat_index"]).items() if want.get(v) != s]
+        if bad:
+            raise ValueError(f"its arrays do not match the recorded checksums ({', '.join(bad)})")
 
     def _part_name(self, k: int) -> str:
         return f"{self.path}/chunk {k} (points {self.study.chunk_indices(k).start}-{self.study.chunk_indices(k).stop - 1})"
@@ -286,8 +286,12 @@ class CheckpointStore:
 
         def check(k, rec):
             sl = slice(*_range(self.study.chunk_indices(k)))
-            if rec is None or _digest(flat[sl], {v: data[v][sl] for v in self.names}, self.names) != rec["sha256"]:
-                raise StoreError(f"checkpoint part {self._part_name(k)} is missing or fails its check")
+            try:
+                if rec is None:
+                    raise ValueError("missing")
+                self._check_sums(k, rec, {"flat_index": flat[sl], **{v: data[v][sl] for v in self.names}})
+            except ValueError:
+                raise StoreError(f"checkpoint part {self._part_name(k)} is missing or fails its check") from None
         return data, self._scan_records(check)
 
     def messages(self) -> dict[str, np.ndarray]:
@@ -300,37 +304,35 @@ class CheckpointStore:
     def _scan_records(self, check) -> dict[str, np.ndarray]:
         """The message table of every chunk's record (``check(k, record)`` first); sets
         ``chunk_engines`` (engine -> chunks) and ``chunk_redone`` (reason -> chunks recomputed)."""
-        entries, engines, redone, info = [], {}, {}, []
+        table, engines, redone, info = MessageTableBuilder(), {}, {}, []
         for k, text in enumerate(self._record_texts()):
             rec = None if isinstance(text, Exception) else self._record(k, text)
             check(k, rec)
             start = self.study.chunk_indices(k).start
-            entries += [(start + i, j, t) for i, j, t in rec["messages"]]
+            table.add(start, rec["messages"])
             engine = rec.get("engine") or "unknown"
             engines[engine] = engines.get(engine, 0) + 1
             if rec.get("redone"):
                 redone[rec["redone"]] = redone.get(rec["redone"], 0) + 1
             info.append((engine, rec.get("redone") or ""))
         self.chunk_engines, self.chunk_redone, self.chunk_info = engines, redone, info
-        return message_table(entries)
+        return table.table()
 
     # -- the store as the result ------------------------------------------------------------
     def finalize(self, attrs: dict[str, Any]) -> None:
         """Make the store a self-describing result: axis coordinates, message table, CF attributes
         and flag attributes on the arrays, the checksums of the tables; chunk by chunk, never the
-        whole cube in memory.  Records written before per-variable checksums existed get them."""
+        whole cube in memory.  Every chunk is checked once more as it is read back (memory: one
+        chunk), so a chunk saved by this run is verified after it was written."""
         from .cube import variable_attrs
 
         st, lay = self.study, self.layout
-        for k, text in enumerate(self._record_texts()):  # each chunk checked (memory: one chunk)
+        for k, text in enumerate(self._record_texts()):
             try:
-                rec, flat, arrays = self.read_chunk(k, text)
+                self.read_chunk(k, text)
             except Exception as exc:
                 raise StoreError(f"checkpoint part {self._part_name(k)} is missing or fails its check "
                                  f"({exc}); the result is not finished") from None
-            if "checksums" not in rec:
-                rec["checksums"] = chunk_checksums(k, {**arrays, "flat_index": flat}, self.names + ["flat_index"])
-                self._array("chunk_record")[k] = json.dumps(rec)
         va = {k: _json_attrs(v) for k, v in variable_attrs(st).items()}
         for v in self.names:
             self._array(v).attrs.update(va[v])

@@ -350,14 +350,15 @@ def _run_locked(study, out, serial, workers, scheduler, client, point_fn, keep_p
                 with quiet_client_log():      # a lost scheduler is one line, not the client's traceback
                     engine = _run_distributed(study, saver, todo, prog, workers, scheduler, client, point_fn,
                                              security)
-        if saver.summary():
-            prog.note(f"redone: {saver.summary()}")
+        redone = saver.summary()
+        if redone:
+            prog.note(f"redone: {redone}")
         if engine is None:
             engine = "none (every chunk was already in the checkpoint)"
         attrs = cube_attributes(study, history, engine)
-        attrs["redone"] = saver.summary() or "nothing"
-        if saver.summary():
-            attrs["history"] += f"; redone: {saver.summary()}"
+        attrs["redone"] = redone or "nothing"
+        if redone:
+            attrs["history"] += f"; redone: {redone}"
         if is_zarr_result(out):
             store.finalize(attrs)
             return out
@@ -480,14 +481,15 @@ def assemble(study: Study, out: str | os.PathLike, history: str | None = None) -
     return build_cube(study, data, messages, cube_attributes(study, history, "unknown"))
 
 
-def open_cube(path: str | os.PathLike) -> xr.Dataset:
+def open_cube(path: str | os.PathLike, checked: bool = False) -> xr.Dataset:
     """Open a cube lazily (values are read from the file when used), verified against its
     checksums (:func:`verify.open_verified`: a netCDF cube whole at once, a ``.zarr`` result chunk
-    by chunk as it is read; damage stops with one line naming the variable and the chunk).  Flag
-    variables stay integer codes; see :func:`output.decode_cube`."""
+    by chunk as it is read; damage stops with one line naming the variable and the chunk;
+    ``checked``: the caller has just verified all of it).  Flag variables stay integer codes; see
+    :func:`output.decode_cube`."""
     from .verify import open_verified
 
-    return open_verified(path)
+    return open_verified(path, checked=checked)
 
 
 def open_cube_attrs(path: str | os.PathLike) -> dict:

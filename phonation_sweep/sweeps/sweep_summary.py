@@ -6,7 +6,9 @@ list the checkpoint directory, so the runner's storage can change without touchi
 from __future__ import annotations
 
 import os
+from collections import Counter
 from pathlib import Path
+from typing import Mapping
 
 import numpy as np
 import xarray as xr
@@ -19,11 +21,34 @@ POINT_WORDS = {"none": "no instability in range"}
 RUN_WORDS = {"none": "not run: no threshold"}
 
 
-def _counts(values, words=None) -> str:
-    vals, counts = np.unique(np.asarray(values).ravel(), return_counts=True)
-    order = np.argsort(-counts, kind="stable")
+def _counts(counts: Mapping[str, int], words=None) -> str:
+    """``5 ok, 1 failed``: the counts of each value, largest first (ties in the order of the values)."""
     words = words or {}
-    return ", ".join(f"{counts[i]} {words.get(str(vals[i]), vals[i]) or 'no state'}" for i in order)
+    order = sorted(counts.items(), key=lambda kv: (-kv[1], kv[0]))
+    return ", ".join(f"{c} {words.get(v, v) or 'no state'}" for v, c in order)
+
+
+def _tally(counts: Counter, values) -> None:
+    vals, n = np.unique(np.asarray(values).ravel(), return_counts=True)
+    for v, c in zip(vals.tolist(), n.tolist()):
+        counts[str(v)] += c
+
+
+#: points decoded at a time by :func:`sweep_summary` (its memory does not grow with the grid)
+SUMMARY_BLOCK = 1 << 17
+
+
+def _blocks(ds: xr.Dataset, var: str, block: int | None = None):
+    """``ds`` in slices along the first dimension of ``var``, about ``block`` points each
+    (default :data:`SUMMARY_BLOCK`)."""
+    block = block or SUMMARY_BLOCK
+    dims, shape = ds[var].dims, ds[var].shape
+    if not dims:
+        yield ds
+        return
+    rows = max(1, block // max(1, int(np.prod(shape[1:]))))
+    for lo in range(0, shape[0], rows):
+        yield ds.isel({dims[0]: slice(lo, lo + rows)})
 
 
 def run_states(ds: xr.Dataset) -> np.ndarray:
@@ -43,23 +68,37 @@ def run_states(ds: xr.Dataset) -> np.ndarray:
     return np.where((status == "ok") & (state != ""), state, status)
 
 
-def sweep_summary(cube: str | os.PathLike) -> str:
+def sweep_summary(cube: str | os.PathLike, checked: bool = False) -> str:
     """One line: points by status and nonlinear runs by state, e.g.
-    ``6 points (5 ok, 1 failed); 2 runs (1 periodic, 1 unsettled)``."""
+    ``6 points (5 ok, 1 failed); 2 runs (1 periodic, 1 unsettled)``.
+
+    Reads the cube verified (:func:`sweep.open_cube`) and only its flag variables, decoded a block
+    of :data:`SUMMARY_BLOCK` points at a time: its memory does not grow with the grid (the message
+    table is not spread onto the points); ``checked``: the cube was just verified whole (an
+    up-to-date rerun), so it is not checked twice."""
     from ..io.output import decode_cube
     from .sweep import open_cube
 
-    with open_cube(cube) as raw:
-        ds = decode_cube(raw)
+    with open_cube(cube, checked=checked) as raw:
+        flags = [v for v in ("status", "run_status", "run_validity", "run_state") if v in raw]
+        points: Counter = Counter()
+        runs: Counter = Counter()
+        if flags:
+            for block in _blocks(raw[flags], "status" if "status" in raw else flags[0]):
+                ds = decode_cube(block.load())   # (no message table: nothing spread onto the points)
+                if "status" in ds:
+                    _tally(points, ds["status"].values)
+                if "run_status" in ds:
+                    _tally(runs, run_states(ds))
         parts = []
-        if "status" in ds:
-            parts.append(f"{ds['status'].size} points ({_counts(ds['status'].values, POINT_WORDS)})")
-        if "run_status" in ds:
-            states = run_states(ds)
-            asked = states[states != "skipped"]
-            parts.append(f"{asked.size} runs ({_counts(asked, RUN_WORDS)})" if asked.size else "0 runs")
-            if asked.size < states.size:
-                parts.append(f"{states.size - asked.size} runs outside [nonlinear] where")
+        if "status" in raw:
+            parts.append(f"{sum(points.values())} points ({_counts(points, POINT_WORDS)})")
+        if "run_status" in raw:
+            skipped = runs.pop("skipped", 0)
+            asked = sum(runs.values())
+            parts.append(f"{asked} runs ({_counts(runs, RUN_WORDS)})" if asked else "0 runs")
+            if skipped:
+                parts.append(f"{skipped} runs outside [nonlinear] where")
         redone = str(raw.attrs.get("redone", "nothing"))
         if redone != "nothing":
             parts.append(f"redone: {redone}")

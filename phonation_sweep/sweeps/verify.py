@@ -89,16 +89,24 @@ def _check_tables(tables: dict[str, np.ndarray], expected: dict[str, str], out: 
 
 
 # -- netCDF --------------------------------------------------------------------------------------
+def _open_raw(path) -> xr.Dataset:
+    """The netCDF cube ``path`` lazily, values as stored (no CF decoding); one clear line if it is
+    missing or not netCDF."""
+    if not Path(path).is_file():
+        raise FileFormatError(f"{path}: no such cube file")
+    try:
+        return xr.open_dataset(path, engine="netcdf4", decode_cf=False, mask_and_scale=False)
+    except (OSError, ValueError) as exc:
+        raise FileFormatError(f"{path}: not a readable cube file ({type(exc).__name__})") from None
+
+
 def verify_netcdf(path: str | os.PathLike, first_only: bool = False) -> list[Damage]:
     """Every chunk of every variable and the tables of the netCDF cube ``path`` (raw values, as
     stored); CubeUnverifiable if it has no checksums."""
-    from ..io.output import open_netcdf
-
-    with open_netcdf(path, "cube file") as ds:
-        if "chunk_record" not in ds or ds.attrs.get("cube_format") is None:
-            raise _unverifiable(path)
     out: list[Damage] = []
-    with xr.open_dataset(path, engine="netcdf4", decode_cf=False, mask_and_scale=False) as raw:
+    with _open_raw(path) as raw:
+        if "chunk_record" not in raw or raw.attrs.get("cube_format") is None:
+            raise _unverifiable(path)
         try:
             records = [json.loads(str(t)) for t in np.asarray(raw["chunk_record"].values).tolist()]
         except (ValueError, OSError, RuntimeError) as exc:
@@ -226,7 +234,8 @@ def _check_range(arr, v: str, ks: list[int], records, c: int, n: int):
 
 
 class _VerifiedArray:
-    """A zarr array seen through dask: each read covers whole sweep chunks and checks them."""
+    """A zarr array seen through dask: each read covers whole sweep chunks and checks them
+    (against ``checksums``, one per sweep chunk; None: not checked)."""
 
     def __init__(self, path, name, arr, checksums: list, c: int, history: str):
         self.path, self.name, self.arr, self.sums, self.c, self.history = path, name, arr, checksums, c, history
@@ -252,7 +261,7 @@ class _VerifiedArray:
                 except Exception as exc:
                     raise _damaged_error(self.path, Damage(self.name, k, a, b, f"cannot be read ({type(exc).__name__})"),
                                          self.history) from None
-        for k in range(k0, k1):
+        for k in range(k0, k1) if self.sums is not None else ():
             a, b = k * c, min(n, (k + 1) * c)
             if array_checksum(self.name, k, block[a - lo:b - lo]) != self.sums[k]:
                 raise _damaged_error(self.path, Damage(self.name, k, a, b, "does not match its checksum"),
@@ -260,15 +269,16 @@ class _VerifiedArray:
         return block[(slice(start - lo, stop - lo),) + tuple(key[1:])]
 
 
-def open_zarr_result(path: str | os.PathLike) -> xr.Dataset:
+def open_zarr_result(path: str | os.PathLike, checked: bool = False) -> xr.Dataset:
     """A finished ``.zarr`` result as the cube's Dataset (axes as dimensions), lazily; every chunk
-    is checked when it is read, the tables and coordinates at once."""
+    is checked when it is read, the tables and coordinates at once (``checked``: nothing is, the
+    caller has just verified it all)."""
     import dask.array as da
 
     g, attrs = _zarr_group(path)
     c, shape, dims = int(attrs["chunk_size"]), tuple(attrs["shape"]), tuple(attrs["dims"])
     history = str(attrs.get("history", ""))
-    records = _zarr_records(g)
+    records = [] if checked else _zarr_records(g)
     for k, r in enumerate(records):
         if isinstance(r, Exception) or "checksums" not in r:
             n = int(attrs["n_points"])
@@ -280,7 +290,8 @@ def open_zarr_result(path: str | os.PathLike) -> xr.Dataset:
         dn = tuple(a.metadata.dimension_names or ())
         if dn[:1] not in (("point",), ("chunk",)):
             small[name] = (dn, np.asarray(a[...]), dict(a.attrs))
-    _check_tables({k: v[1] for k, v in small.items()}, expected, problems)
+    if not checked:
+        _check_tables({k: v[1] for k, v in small.items()}, expected, problems)
     if problems:
         raise _damaged_error(path, problems[0], history)
     out = {}
@@ -288,7 +299,7 @@ def open_zarr_result(path: str | os.PathLike) -> xr.Dataset:
         if v == "flat_index":
             continue
         arr = g[v]
-        va = _VerifiedArray(path, v, arr, [r["checksums"].get(v) for r in records], c, history)
+        va = _VerifiedArray(path, v, arr, None if checked else [r["checksums"].get(v) for r in records], c, history)
         step = max(c, (arr.chunks[0] // c) * c)       # the stored chunk (a whole number of sweep chunks)
         lazy = da.from_array(va, chunks=(step,) + va.shape[1:], asarray=True, lock=False, fancy=False,
                              name=f"verified-{v}-{abs(hash(str(path)))}",
@@ -312,16 +323,21 @@ def verify_cube(path: str | os.PathLike, first_only: bool = False) -> list[Damag
     return verify_zarr(path, first_only) if is_zarr(path) else verify_netcdf(path, first_only)
 
 
-def open_verified(path: str | os.PathLike, what: str = "cube file") -> xr.Dataset:
+def open_verified(path: str | os.PathLike, what: str = "cube file", checked: bool = False) -> xr.Dataset:
     """Open a cube for reading, verified: a netCDF cube is checked whole first (CubeDamaged at the
     first damage), a ``.zarr`` result chunk by chunk as it is read.  A cube without checksums
-    (format 1) is opened with a one-line warning.  Flags stay integer codes."""
+    (format 1) is opened with a one-line warning.  Flags stay integer codes.  ``checked``: the
+    caller has just verified all of it (:func:`verify_cube`, under the writer lock), so nothing is
+    checked twice."""
     from ..io.output import open_netcdf
 
     if is_zarr(path):
         if not Path(path).is_dir():
             raise FileFormatError(f"{path}: no such {what}")
-        return open_zarr_result(path)
+        return open_zarr_result(path, checked)
+    if checked:
+        ds = open_netcdf(path, what)
+        return ds.drop_vars([v for v in ("chunk_record",) if v in ds])
     try:
         damage = verify_netcdf(path, first_only=True)
     except CubeUnverifiable as exc:
