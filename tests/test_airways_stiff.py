@@ -33,3 +33,27 @@ def test_stiff_steps_converge_to_the_resolved_relaxation(preset):
     for k in range(2):
         assert 0 < err[1e-5][k] < 0.5 * err[2e-5][k]
         assert err[None][k] < 4 * err[2e-5][k]
+
+
+def test_embedded_weights_of_ros34pw2_are_of_order_2_and_the_estimate_is_live():
+    """The error estimate of the error-controlled Rosenbrock-W steps (``stiff_step.w_error``): the
+    embedded weights b_hat meet the W-method conditions of order 2 for any J (sum b = 1,
+    sum b alpha = 1/2, sum b gamma = -gamma with alpha_i, gamma_i the row sums), the main weights b
+    also those of order 3 that involve alpha alone (sum b alpha^2 = 1/3), b_hat not (so b - b_hat,
+    the estimate, is of order 3)."""
+    from phonation_sweep.solvers import stiff_step as s
+
+    alpha = np.array([0.0, s.A21, s.A31 + s.A32, s.A41 + s.A42 + s.A43])
+    gam = np.array([0.0, s.G21, s.G31 + s.G32, s.G41 + s.G42 + s.G43])
+    b = np.array([s.B1, s.B2, s.B3, s.B4])
+    bh = np.array([s.BH1, s.BH2, s.BH3, s.BH4])
+    for w in (b, bh):
+        assert w.sum() == pytest.approx(1.0, abs=1e-14)
+        assert w @ alpha == pytest.approx(0.5, abs=1e-14)
+        assert w @ gam == pytest.approx(-s.GAMMA, abs=1e-14)
+    assert b @ alpha**2 == pytest.approx(1 / 3, abs=1e-14)
+    assert abs(bh @ alpha**2 - 1 / 3) > 1e-2
+    K = np.vstack([np.eye(3), np.zeros(3)])
+    err = np.empty(3)
+    s.w_error(K, err)
+    assert np.allclose(err, (b - bh)[:3])

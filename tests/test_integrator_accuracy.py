@@ -46,7 +46,7 @@ def test_interpolated_sample_diagnostics_agree_with_a_fresh_evaluation(overrides
     interpolated, not evaluated (else the test checks nothing)."""
     from phonation_sweep.physics.geometry import throat
     from phonation_sweep.physics.model import Model
-    from phonation_sweep.solvers.adaptive import error_scales, integrate_adaptive
+    from phonation_sweep.solvers.adaptive import error_scales, integrate_adaptive, step_memory
     from phonation_sweep.solvers.simulate import H_MAX_PERIODS, diagnostics
 
     model = Model.from_params(get_preset("sidlof2005").with_overrides(overrides))
@@ -55,7 +55,8 @@ def test_interpolated_sample_diagnostics_agree_with_a_fresh_evaluation(overrides
     ps2, ps1 = model.static_psub_coef
     T = 0.1
     r = integrate_adaptive(np.zeros(model.n_state), np.zeros(2), 1 if throat(0.0, 0.0, geo.coef)[0] > gc else 0,
-                           0.0, T, T, p.numerics.dt, 0, p.numerics.dt, drive, 0.0, model.flow_factor, ps2, ps1, gc,
+                           0.0, T, T, p.numerics.dt, 0, step_memory(p.numerics.dt), drive, 0.0, model.flow_factor, ps2, ps1,
+                           gc,
                            p.numerics.event_tol, p.numerics.rtol, error_scales(model), H_MAX_PERIODS / p.structure.f1,
                            2.0, 20 * geo.H0, model.kernel_args(), geo.x.size, p.airways.tau_fraction,
                            p.airways.gap_fraction)

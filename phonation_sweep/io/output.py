@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import json
 import os
 import subprocess
@@ -37,8 +38,10 @@ def open_netcdf(path: str | os.PathLike, what: str = "netCDF file", load: bool =
         raise FileFormatError(f"{path}: not a readable {what} ({type(exc).__name__})") from None
 
 
+@functools.lru_cache(maxsize=1)
 def git_commit() -> str:
-    """The package checkout's git commit (with '-dirty' if modified), or 'unknown'."""
+    """The package checkout's git commit (with '-dirty' if modified), or 'unknown'; asked once per
+    process (two git processes: about 10 ms, which every ``simulate`` call paid again)."""
     here = Path(__file__).resolve().parent
     try:
         rev = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=here, capture_output=True,

@@ -3,8 +3,11 @@
 The default integrator of ``simulate`` (``rtol`` > 0; ``rtol`` = 0 takes the former fixed RK4
 steps of ``simulate.integrate``).  Each step of the pair ``embedded_rk`` is accepted when its error
 estimate, in the RMS norm over the state components with the scales rtol (S_i + |y_i|), is at
-most 1 (S_i a characteristic size of component i, :func:`error_scales`); the next step is
-h 0.9 err^(-1/5), between 0.2 and 5 times the last and at most ``h_max``.  The phase (open or
+most 1 (S_i a characteristic size of component i, :func:`error_scales`); the next step comes
+from Gustafsson's predictive controller (:func:`_controller`), between 0.2 and 5 times the last
+and at most ``h_max``; after an event (and after Rosenbrock-W steps) the first trial step is the
+one accepted after the last event of that kind (the step memory of :func:`step_memory`, which
+spares the rejections of a step carried over from a different stretch).  The phase (open or
 closed glottis) is frozen within a step, as in the fixed-step scheme; the gap of the dense output
 at a quarter, a half, three quarters and the end of an accepted step is tested for an event
 (closure, opening, impact, release), which is then located by bisection of the dense output to
@@ -21,8 +24,11 @@ stretch, so the diagnostics are smooth there; the gap, x_min and Q_in are set fr
 Airway inlets near closure: where ``tau_fraction`` tau (tau, the relaxation time of Q_in, at the
 step's start) is below the proposed step, the Rosenbrock-W step of ``stiff_step`` is taken, the
 gap advancing by at most ``GAP_GAIN`` x ``gap_fraction`` of itself, with its Jacobian where the
-step is stiffest (the predicted end of a closing step); such a step ends at the next sample time at
-the latest and needs no error estimate (its size is set by that bound).
+step is stiffest (the predicted end of a closing step) in the stiff columns only (V' and Q_in).
+Within that bound, and ending at the next sample time at the latest, its size is error-controlled
+too: its embedded second-order solution estimates the error of the fold's state (V, V'), accepted
+within ``W_RTOL`` x rtol (the inlet flow's fast relaxation after an opening, damped by the
+L-stable step, is left out of the norm: resolving it cost many tiny steps and moved no measure).
 """
 from __future__ import annotations
 
@@ -36,7 +42,7 @@ from ..physics.model import D_TAU, evaluate
 from .embedded_rk import ORDER_LOW, dense, dp_step
 from .events import apply_events, events, locate_event
 from .sample_diagnostics import _diag_row, output_buffers
-from .stiff_step import _power, prepare, w_step, work_arrays
+from .stiff_step import ORDER_EMBEDDED, _power, copy_into, prepare, w_error, w_step, work_arrays
 
 #: smallest step [s]: below it a run stops as blown up (the error estimate cannot be met)
 H_MIN = 1e-14
@@ -62,8 +68,26 @@ INTERP_MIN = 2
 #: near closure, was off by more than 1e-4 of its range at 89 of 5001 samples without this bound,
 #: at 5 with it; tests/test_integrator_accuracy.py)
 HIST_GAP = 0.3
-#: the integral gain of the PI step-size control
-PI_BETA = 0.04
+#: the Jacobian columns of a Rosenbrock-W step: V1', V2' and Q_in (the flow through the throat,
+#: Q_in + Phi . V', relaxes with tau; positions and P_sub are not stiff)
+J_COL0, J_COL1 = 2, 5
+#: the step memory (``step_memory``): index 0 the next trial step, index ev (an event mask, < 32)
+#: the first explicit step after the last such event, H_AFTER_W after the last Rosenbrock-W step
+N_MEM, H_AFTER_W, H_STIFF = 33, 1, 32
+#: a remembered step that was accepted at once is stored at most MEM_GAIN times longer
+MEM_GAIN = 1.25
+#: the Rosenbrock-W steps' tolerance, as a multiple of rtol (calibrated, at the default rtol, on
+#: the cavity's fold energy balance, tests/test_airways.py, mismatch / dissipated energy: 2.4e-5,
+#: 7.7e-5 and 2.0e-4 at W_RTOL = 1, 3 and 10, against the test's bound 2e-4 and 1.1e-4 of the
+#: former steps bounded by the gap alone; rate evaluations per simulated s 1.40e5, 1.27e5, 1.17e5)
+W_RTOL = 3.0
+
+
+def step_memory(h0: float) -> np.ndarray:
+    """A fresh step memory of ``integrate_adaptive`` with the first trial step h0 [s]."""
+    hmem = np.zeros(N_MEM)
+    hmem[0] = h0
+    return hmem
 
 
 def error_scales(model) -> np.ndarray:
@@ -78,9 +102,8 @@ def error_scales(model) -> np.ndarray:
 
 
 @kernel
-def _norm(err, y, ynew, scale, rtol):
-    """RMS of err_i / (rtol (S_i + max |y_i|)); inf if not finite."""
-    n = y.shape[0]
+def _norm(err, y, ynew, scale, rtol, n):
+    """RMS over the first n components of err_i / (rtol (S_i + max |y_i|)); inf if not finite."""
     acc = 0.0
     for i in range(n):
         sc = rtol * (scale[i] + max(abs(y[i]), abs(ynew[i])))
@@ -107,8 +130,8 @@ def _lagrange4(tk, tn, dn, out):
 def _store(i, t, y, w, phase, U0a, U0rate, QF, ps2, ps1, m, res, Hbuf, pbuf, dy, ts, ys, ws, phases, dg):
     """Store sample i at (t, y) with its diagnostics (one rate evaluation; NaN if not finite)."""
     ts[i] = t
-    ys[i, :] = y
-    ws[i, :] = w
+    copy_into(ys[i], y)
+    copy_into(ws[i], w)
     phases[i] = phase
     for r in range(y.shape[0]):
         if not np.isfinite(y[r]):
@@ -118,12 +141,34 @@ def _store(i, t, y, w, phase, U0a, U0rate, QF, ps2, ps1, m, res, Hbuf, pbuf, dy,
 
 
 @kernel
-def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, h0, U0a, U0rate, QF, ps2, ps1, gc, event_tol,
+def _controller(en, hh, h_acc, en_acc, rejected):
+    """The factor on the accepted step hh for the next one, from its error norm ``en`` and, if
+    ``h_acc`` > 0, the step before it (size ``h_acc``, norm ``en_acc``) in the same stretch:
+    Gustafsson's predictive controller (Hairer & Wanner, Solving ODEs II, IV.8, as in RADAU5), the
+    smaller of the elementary factor 0.9 en^-1/5 and its extrapolation of the trend of the last two
+    steps (h_n / h_n-1) (en_n-1 / en_n)^1/5, which foresees a shrinking step (the error grows
+    like 1/g^k towards closure) instead of being rejected there once a step; between 0.2 and 5,
+    at most 1 after a rejection."""
+    e = max(en, 1e-10)
+    fac = 0.9 * e ** (-1.0 / (ORDER_LOW + 1))
+    if h_acc > 0.0:
+        fac = min(fac, fac * (hh / h_acc) * (max(en_acc, 1e-10) / e) ** (1.0 / (ORDER_LOW + 1)))
+    fac = min(5.0, max(0.2, fac))
+    if rejected:
+        fac = min(fac, 1.0)
+    return fac
+
+
+@kernel
+def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rate, QF, ps2, ps1, gc, event_tol,
                        rtol, scale, h_max, V1_max, V2_max, m, n_grid, tau_fraction, gap_fraction):
     """Integrate from t0 to t1 with error control (see the module docstring).
 
     Samples are stored at t = k ds for k >= ``k0`` with t0 < t <= t1 (and at t0 if ``k0`` = 0),
-    and at t1 if t1 is ``t_final`` off the grid.  ``h0`` is the first trial step [s].
+    and at t1 if t1 is ``t_final`` off the grid.  ``hmem`` (``step_memory``, changed in place, so
+    that the next call goes on from here) holds the next trial step [s] at index 0 and, at index
+    ``ev`` (an event mask) and ``H_AFTER_W``, the first explicit step after the last such event
+    and after the last Rosenbrock-W step (0 where there was none yet).
     Returns (ts, ys, ws, phases, n_out, ev_t, ev_kind, n_ev, y, w, phase, status, k, dg, h, stats):
     as ``simulate.integrate`` but ``k``, the index of the next sample, ``h`` the next trial step
     and ``stats`` = (accepted steps, rejected steps, Rosenbrock-W steps, rate evaluations).
@@ -150,7 +195,7 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, h0, U0a, U0rate,
     w = w0.copy()
     phase = phase0
     t = t0
-    h = min(h0, h_max)
+    h = min(hmem[0], h_max)
     k = k0
     n_out = 0
     n_ev = 0
@@ -162,8 +207,13 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, h0, U0a, U0rate,
         k = 1
     k1_ready = False
     tau = np.inf
-    en_old = 1e-4      # the last accepted error norm (PI control)
+    h_acc = 0.0        # the last accepted explicit step of this stretch and its error norm (0: none)
+    en_acc = 1.0
     rejected = False
+    j_ready = False    # J of a rejected Rosenbrock-W step, kept for the shorter one from the same state
+    rejected_w = False
+    mem = 0            # the step memory's index that the next accepted explicit step is to update
+    after_w = False
     while t1 - t > tiny and status == 0:
         if not k1_ready:
             evaluate(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, K[0])
@@ -172,44 +222,64 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, h0, U0a, U0rate,
             stats[3] += 1
             _diag_row(res, K[0], y, t, U0a, U0rate, QF, d0)
             k1_ready = True
-        hh = min(h, t1 - t)
         g_old, x_old = throat(y[0], y[1], c)
         ev = 0
-        hw = hh
         closing = False
         stiff = ns > 4 and phase == 1 and gap_fraction > 0.0 and np.isfinite(tau)
+        hw = min(h, t1 - t)
         if stiff:
-            # a Rosenbrock-W step would advance the gap by at most GAP_GAIN gap_fraction of itself
-            # and end at the next sample time at the latest
-            gt, xt = g_old, x_old       # the throat of this step's start
-            gdot = (xt - L1) * y[2] + y[3]      # -dg/dt [m/s]
+            # a Rosenbrock-W step advances the gap by at most GAP_GAIN gap_fraction of itself
+            # and ends at the next sample time at the latest
+            gdot = (x_old - L1) * y[2] + y[3]      # -dg/dt [m/s]
             closing = gdot > 0.0
-            gdot = abs(gdot)
             gf = min(GAP_GAIN * gap_fraction, GAP_FRACTION_MAX)
-            if gdot * hw > gf * gt:
-                hw = max(gf * gt / gdot, 1e-6 * ds)
-            hw = min(hw, k * ds - t)
-        if stiff and W_GAIN * tau_fraction * tau < hw:
-            # ... and it is taken where it is longer than W_GAIN tau_fraction tau
-            hh = hw
-            # the Jacobian at the step's start, or at its end (positions advanced) if closing, where
-            # the glottis is stiffest: ROS34PW2 is stable with J stiffer than the true Jacobian, not
-            # softer (one call site: a second would be compiled again)
-            yp[:] = y
-            fp[:] = K[0]
-            pp[:] = PW[0]
-            tj = t
-            if closing:
-                yp[0] += hh * y[2]
-                yp[1] += hh * y[3]
-                tj = t + hh
-                stats[3] += 1
-            prepare(yp, tj, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, fp, J, tmp, fi, pp, not closing)
+            hw = min(t1 - t, k * ds - t)
+            if abs(gdot) * hw > gf * g_old:
+                hw = max(gf * g_old / abs(gdot), 1e-6 * ds)
+            # ... and it is taken where the explicit pair's step would be longer than W_GAIN
+            # tau_fraction tau (its stability limit); within that bound, its own error control
+            stiff = W_GAIN * tau_fraction * tau < min(hw, h)
+        if stiff:
+            hh = min(hw, hmem[H_STIFF]) if hmem[H_STIFF] > 0.0 else hw
+            if not j_ready:
+                # the Jacobian at the step's start, or at its end (positions advanced) if closing,
+                # where the glottis is stiffest: ROS34PW2 is stable with J stiffer than the true
+                # Jacobian, not softer (so it serves a retaken, shorter step too; one call site: a
+                # second would be compiled again)
+                copy_into(yp, y)
+                copy_into(fp, K[0])
+                copy_into(pp, PW[0])
+                tj = t
+                if closing:
+                    yp[0] += hh * y[2]
+                    yp[1] += hh * y[3]
+                    tj = t + hh
+                    stats[3] += 1
+                # only the stiff columns: the rates V' and the inlet flow Q_in
+                prepare(yp, tj, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, fp, J, tmp, fi, pp,
+                        not closing, J_COL0, J_COL1)
+                stats[3] += min(J_COL1, ns) - J_COL0
+                j_ready = True
             w_step(y, t, hh, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, K[0], J, PW[0], W, piv, KS,
                    tmp, fi, ynew, dw)
+            stats[3] += 3
+            w_error(KS, yerr)
+            en = _norm(yerr, y, ynew, scale, W_RTOL * rtol, 4)
+            if not en <= 1.0:
+                stats[1] += 1
+                hmem[H_STIFF] = hh * max(0.2, 0.9 * en ** (-1.0 / (ORDER_EMBEDDED + 1)))
+                rejected_w = True
+                if hmem[H_STIFF] < H_MIN:
+                    status = 2
+                continue
+            fac_w = min(5.0, max(0.2, 0.9 * max(en, 1e-10) ** (-1.0 / (ORDER_EMBEDDED + 1))))
+            hmem[H_STIFF] = hh * (min(fac_w, 1.0) if rejected_w else fac_w)
+            rejected_w = False
+            j_ready = False
             stats[2] += 1
             n_hist = 0
-            stats[3] += ns + 3
+            h_acc = 0.0
+            after_w = True
             ev = events(g_old, throat(ynew[0], ynew[1], c)[0], gc, phase)
             hi = hh
             if ev != 0:
@@ -227,9 +297,17 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, h0, U0a, U0rate,
                 wnew[r] = w[r] + dw[r]
             k1_ready = False
         else:
+            if after_w:
+                # the first explicit step after Rosenbrock-W steps: as long as the last time
+                after_w = False
+                if hmem[H_AFTER_W] > 0.0:
+                    h = hmem[H_AFTER_W]
+                    mem = H_AFTER_W
+            hh = min(h, t1 - t)
+            j_ready = False
             dp_step(y, t, hh, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, K, PW, tmp, ynew, yerr, dw)
             stats[3] += 6
-            en = _norm(yerr, y, ynew, scale, rtol)
+            en = _norm(yerr, y, ynew, scale, rtol, ns)
             if not en <= 1.0:
                 stats[1] += 1
                 h = hh * max(0.2, 0.9 * en ** (-1.0 / (ORDER_LOW + 1)))
@@ -240,12 +318,14 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, h0, U0a, U0rate,
             stats[0] += 1
             tau_next = res[D_TAU] if (ns > 4 and phase == 1) else np.inf
             _diag_row(res, K[6], ynew, t + hh, U0a, U0rate, QF, d3)     # the diagnostics at the step's end
-            # PI control (Gustafsson; Hairer & Wanner's DOPRI5, beta = 0.04): fewer rejections
-            en_c = max(en, 1e-10)
-            fac = min(5.0, max(0.2, 0.9 * en_c ** (-1.0 / (ORDER_LOW + 1) + 0.75 * PI_BETA) * en_old ** PI_BETA))
-            if rejected:
-                fac = min(fac, 1.0)
-            en_old = max(en_c, 1e-4)
+            fac = _controller(en, hh, h_acc, en_acc, rejected)
+            if mem > 0:
+                # the step memory: the first accepted step after an event (or Rosenbrock-W steps),
+                # at most MEM_GAIN times longer where it was accepted at once
+                hmem[mem] = hh if rejected else hh * min(fac, MEM_GAIN)
+                mem = 0
+            h_acc = hh
+            en_acc = en
             rejected = False
             h_next = min(hh * fac, h_max)
             # an event at a quarter, a half, three quarters or the end of the step, then bisection
@@ -254,7 +334,7 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, h0, U0a, U0rate,
             for q in range(1, 5):
                 th = 0.25 * q
                 if q == 4:
-                    ytry[:] = ynew
+                    copy_into(ytry, ynew)
                 else:
                     dense(th, hh, y, w, K, PW, ytry, dwtry)
                 e = events(g_old, throat(ytry[0], ytry[1], c)[0], gc, phase)
@@ -292,7 +372,10 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, h0, U0a, U0rate,
                 # before it in the same smooth stretch (no evaluation), else at theta = 0, 1/3, 2/3, 1
                 if use_hist:
                     tn[0], tn[1], tn[2], tn[3] = th_hist[0], th_hist[1], t, t + hh
-                    dn[0, :], dn[1, :], dn[2, :], dn[3, :] = d_hist[0], d_hist[1], d0, d3
+                    copy_into(dn[0], d_hist[0])
+                    copy_into(dn[1], d_hist[1])
+                    copy_into(dn[2], d0)
+                    copy_into(dn[3], d3)
                 else:
                     for q in range(2):
                         th = (q + 1) / 3.0
@@ -302,14 +385,15 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, h0, U0a, U0rate,
                         tn[q + 1] = t + th * hh
                     stats[3] += 2
                     tn[0], tn[3] = t, t + hh
-                    dn[0, :], dn[3, :] = d0, d3
+                    copy_into(dn[0], d0)
+                    copy_into(dn[3], d3)
                 for _ in range(n_in):
                     tk = k * ds
                     th = (tk - t) / hh
                     dense(th, hh, y, w, K, PW, ytry, dwtry)
                     ts[n_out] = tk
-                    ys[n_out, :] = ytry
-                    ws[n_out, :] = dwtry
+                    copy_into(ys[n_out], ytry)
+                    copy_into(ws[n_out], dwtry)
                     phases[n_out] = phase
                     _lagrange4(tk, tn, dn, dg[n_out])
                     # the columns that are functions of the state alone, exact: g, x_min, Q_in
@@ -329,26 +413,30 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, h0, U0a, U0rate,
                 k += 1
             if ev == 0:
                 # first same as last: the last stage is the next step's first
-                K[0, :] = K[6]
-                PW[0, :] = PW[6]
+                copy_into(K[0], K[6])
+                copy_into(PW[0], PW[6])
                 # the step's start joins the history of exact diagnostics (the last two step starts)
                 th_hist[0], th_hist[1] = th_hist[1], t
-                d_hist[0, :] = d_hist[1]
-                d_hist[1, :] = d0
+                copy_into(d_hist[0], d_hist[1])
+                copy_into(d_hist[1], d0)
                 n_hist = min(n_hist + 1, 2)
-                d0[:] = d3
+                copy_into(d0, d3)
                 tau = tau_next
             else:
                 k1_ready = False
                 n_hist = 0
             h = h_next
+        copy_into(y, ynew)
         if ev != 0:
-            # the located event: state there, phase switched (the step ends at the event)
-            y[:] = ynew
+            # the located event: state there, phase switched (the step ends at the event); the next
+            # explicit step as long as the first one after the last event of this kind
             phase, n_ev = apply_events(ev, t_new, y, phase, c, ev_t, ev_kind, n_ev)
-        else:
-            y[:] = ynew
-        w[:] = wnew
+            h_acc = 0.0
+            after_w = False
+            if hmem[ev] > 0.0:
+                h = hmem[ev]
+            mem = ev
+        copy_into(w, wnew)
         t = t_new
         if not k1_ready:
             # a Rosenbrock-W step or an event ended the step: samples at its end
@@ -370,4 +458,5 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, h0, U0a, U0rate,
             _store(n_out, t, y, w, phase, U0a, U0rate, QF, ps2, ps1, m, res, Hbuf, pbuf, dy, ts, ys, ws, phases,
                    dg)
             n_out += 1
+    hmem[0] = h
     return ts, ys, ws, phases, n_out, ev_t, ev_kind, n_ev, y, w, phase, status, k, dg, h, stats

@@ -84,16 +84,14 @@ def dense(theta, h, y, w, K, PW, yout, wout):
     """The state ``yout`` and work/loss ``wout`` at t + theta h (0 <= theta <= 1) within the last
     :func:`dp_step` from (t, y) with work/loss ``w`` at t (4th-order continuous extension)."""
     n = y.shape[0]
-    bt = np.empty(N_STAGE)
-    for j in range(N_STAGE):
-        bt[j] = theta * (P[j, 0] + theta * (P[j, 1] + theta * (P[j, 2] + theta * P[j, 3])))
     for i in range(n):
-        acc = 0.0
-        for j in range(N_STAGE):
-            acc += bt[j] * K[j, i]
-        yout[i] = y[i] + h * acc
+        yout[i] = y[i]
     for c in range(2):
-        acc = 0.0
-        for j in range(N_STAGE):
-            acc += bt[j] * PW[j, c]
-        wout[c] = w[c] + h * acc
+        wout[c] = w[c]
+    for j in range(N_STAGE):
+        # h b_j(theta), one weight at a time (no array allocated per call)
+        hb = h * theta * (P[j, 0] + theta * (P[j, 1] + theta * (P[j, 2] + theta * P[j, 3])))
+        for i in range(n):
+            yout[i] += hb * K[j, i]
+        for c in range(2):
+            wout[c] += hb * PW[j, c]

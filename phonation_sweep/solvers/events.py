@@ -10,7 +10,7 @@ from __future__ import annotations
 from ..physics.kernel import kernel
 from ..physics.geometry import basis_integral, throat
 from .rk4_step import _rk4
-from .stiff_step import w_step
+from .stiff_step import copy_into, w_step
 
 EV_IMPACT, EV_RELEASE, EV_CLOSE, EV_OPEN = 1, 2, 3, 4
 
@@ -54,8 +54,8 @@ def locate_event(stiff, y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf,
         e = events(g_old, throat(ytry[0], ytry[1], c)[0], gc, phase)
         if e != 0:
             hi = mid
-            ynew[:] = ytry
-            dw[:] = dwtry
+            copy_into(ynew, ytry)
+            copy_into(dw, dwtry)
             ev = e
         else:
             lo = mid

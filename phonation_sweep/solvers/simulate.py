@@ -49,10 +49,10 @@ from ..io.progress import WarmRate
 from ..physics.params import ModelParams, ParameterError, check_range
 from .rk4_step import _rk4
 from .sample_diagnostics import _diag_row, diagnostics, output_buffers  # noqa: F401 (diagnostics: re-exported)
-from .adaptive import error_scales, integrate_adaptive
+from .adaptive import error_scales, integrate_adaptive, step_memory
 from .events import EV_CLOSE, EV_IMPACT, EV_OPEN, EV_RELEASE, apply_events, locate_event  # noqa: F401 (re-exported)
 from .events import events as _events
-from .stiff_step import _power, prepare, w_step, work_arrays
+from .stiff_step import _power, copy_into, prepare, w_step, work_arrays
 
 STATUS_NAMES = {0: "ok", 2: "blew_up"}
 #: largest number of stored samples of one run (about 5 GB of output at 30 variables)
@@ -119,8 +119,8 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
     n_step = n_step0
     if n_step0 == 0:
         ts[0] = t
-        ys[0, :] = y
-        ws[0, :] = w
+        copy_into(ys[0], y)
+        copy_into(ws[0], w)
         phases[0] = phase
         n_out = 1
         pending = 0
@@ -172,9 +172,10 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
                         h = t_target - t
             if stiff:
                 if k1_ready:
-                    f0[:] = k1
-                    p0[:] = p1
-                prepare(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, tmp, k1, p0, k1_ready)
+                    copy_into(f0, k1)
+                    copy_into(p0, p1)
+                prepare(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, tmp, k1, p0, k1_ready, 0,
+                        ns)
                 w_step(y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, p0, W, piv, K, tmp,
                        k1, ynew, dw)
             else:
@@ -184,14 +185,14 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
             g_new = throat(ynew[0], ynew[1], c)[0]
             ev = _events(g_old, g_new, gc, phase)
             if ev == 0:
-                y[:] = ynew
+                copy_into(y, ynew)
                 w += dw
                 t = t + h if t_target - (t + h) > 1e-9 * dt else t_target
                 continue
             hi, ev, _ = locate_event(stiff, y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1, k2, k3,
                                      k4, p1, f0, J, p0, W, piv, K, k1, tmp, ytry, dwtry, ynew, dw, g_old, gc, c,
                                      event_tol, ev)
-            y[:] = ynew
+            copy_into(y, ynew)
             w += dw
             tau_est = -1.0
             t = t + hi if t_target - (t + hi) > 1e-9 * dt else t_target
@@ -205,8 +206,8 @@ def integrate(y0, w0, phase0, t0, t1, dt, n_step0, U0a, U0rate, QF, ps2, ps1, gc
             bad = True
         if bad or n_step % out_every == 0 or t >= t1:
             ts[n_out] = t
-            ys[n_out, :] = y
-            ws[n_out, :] = w
+            copy_into(ys[n_out], y)
+            copy_into(ws[n_out], w)
             phases[n_out] = phase
             pending = n_out
             n_out += 1
@@ -349,8 +350,8 @@ def simulate(params: ModelParams | Model, U0: float | None, duration: float, *, 
     w = np.zeros(2)
     status = 0
     num = p.numerics
-    # error control (rtol > 0): the next trial step h [s] and the counts of adaptive.integrate_adaptive
-    h, stats, scale = dt, np.zeros(4, dtype=np.int64), error_scales(model)
+    # error control (rtol > 0): the step memory (next trial step [s]...) and the counts of integrate_adaptive
+    hmem, stats, scale = step_memory(dt), np.zeros(4, dtype=np.int64), error_scales(model)
     wall0 = _time.perf_counter()
     prog = _Progress(duration, wall0) if progress else None
     while t < duration and status == 0:
@@ -359,7 +360,7 @@ def simulate(params: ModelParams | Model, U0: float | None, duration: float, *, 
             t1 = duration
         if num.rtol > 0:
             (ts, ys, ws, ph, n_out, ev_t, ev_k, n_ev, y, w, phase, status, n_step, dg, h, st) = integrate_adaptive(
-                y, w, phase, t, t1, duration, dt * int(output_every), n_step, h, drive, U0_rate, model.flow_factor,
+                y, w, phase, t, t1, duration, dt * int(output_every), n_step, hmem, drive, U0_rate, model.flow_factor,
                 ps2, ps1, gc, num.event_tol, num.rtol, scale, H_MAX_PERIODS / p.structure.f1, V1_max, V2_max, margs,
                 n_grid, p.airways.tau_fraction, p.airways.gap_fraction)
             stats += st

@@ -35,6 +35,10 @@ G21 = -0.87173304301691801
 G31, G32 = -0.90338057013044082, 0.054180672388095326
 G41, G42, G43 = 0.24212380706095346, -1.2232505839045147, 0.54526025533510214
 B1, B2, B3, B4 = G41, G42, 1.0 + G43, GAMMA
+#: the embedded second-order weights b_hat (Rang & Angermann 2005): h-independent error estimate
+#: sum_i (b_i - b_hat_i) K_i of ``w_error``, of order 2 + 1 in h
+BH1, BH2, BH3, BH4 = 0.37810903145819369, -0.096042292212423178, 0.5, 0.2179332607542295
+ORDER_EMBEDDED = 2
 #: stage times alpha_i = sum_j alpha_ij
 C2, C3, C4 = A21, A31 + A32, A41 + A42 + A43
 
@@ -53,20 +57,34 @@ def _power(y, dy, res, B):
 
 
 @kernel
+def copy_into(dst, src):
+    """dst[i] = src[i] for every i of ``src`` (a loop: a slice assignment would make numba compile
+    its shape-mismatch message, seconds of compile time for one line)."""
+    for i in range(src.shape[0]):
+        dst[i] = src[i]
+
+
+@kernel
 def work_arrays(ns):
     """The stiff step's work arrays (J, W, piv, K) for a state of ns components."""
     return np.zeros((ns, ns)), np.zeros((ns, ns)), np.zeros(ns, dtype=np.int64), np.zeros((4, ns))
 
 
 @kernel
-def prepare(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, ytmp, ftmp, p0, f0_ready=False):
+def prepare(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, ytmp, ftmp, p0, f0_ready, j0, j1):
     """The rate f0 = f(y), the powers p0 (aero, damping) at y and the forward-difference Jacobian J
-    (with ``f0_ready`` f0 and p0 are given: the caller's evaluation at y, not repeated)."""
+    in its columns j0 <= j < j1, the other columns zero (with ``f0_ready`` f0 and p0 are given: the
+    caller's evaluation at y, not repeated).  A W-method keeps its order with any J, so the columns
+    of the non-stiff components may be left out (``adaptive`` differences only V' and Q_in)."""
     n = y.shape[0]
     if not f0_ready:
         evaluate(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0)
         p0[0], p0[1] = _power(y, f0, res, m[7])
     for j in range(n):
+        if j < j0 or j >= j1:
+            for i in range(n):
+                J[i, j] = 0.0
+            continue
         for i in range(n):
             ytmp[i] = y[i]
         d = 1e-7 * abs(y[j]) + FD_FLOOR[j]
@@ -157,3 +175,11 @@ def w_step(y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J,
         out[r] = y[r] + B1 * K[0, r] + B2 * K[1, r] + B3 * K[2, r] + B4 * K[3, r]
     dw[0] = h * (B1 * p0[0] + B2 * pa2 + B3 * pa3 + B4 * pa4)
     dw[1] = h * (B1 * p0[1] + B2 * pd2 + B3 * pd3 + B4 * pd4)
+
+
+@kernel
+def w_error(K, err):
+    """The local error estimate [state units] of the last :func:`w_step`, from its stages ``K``:
+    the difference of the third-order solution and the embedded second-order one."""
+    for r in range(K.shape[1]):
+        err[r] = (B1 - BH1) * K[0, r] + (B2 - BH2) * K[1, r] + (B3 - BH3) * K[2, r] + (B4 - BH4) * K[3, r]
