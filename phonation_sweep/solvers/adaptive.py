@@ -76,10 +76,11 @@ J_COL0, J_COL1 = 2, 5
 N_MEM, H_AFTER_W, H_STIFF = 33, 1, 32
 #: a remembered step that was accepted at once is stored at most MEM_GAIN times longer
 MEM_GAIN = 1.25
-#: the Rosenbrock-W steps' tolerance, as a multiple of rtol (calibrated, at the default rtol, on
-#: the cavity's fold energy balance, tests/test_airways.py, mismatch / dissipated energy: 2.4e-5,
-#: 7.7e-5 and 2.0e-4 at W_RTOL = 1, 3 and 10, against the test's bound 2e-4 and 1.1e-4 of the
-#: former steps bounded by the gap alone; rate evaluations per simulated s 1.40e5, 1.27e5, 1.17e5)
+#: the Rosenbrock-W steps' tolerance, as a multiple of rtol, calibrated at the default rtol on the
+#: cavity's fold energy balance (tests/test_airways.py; mismatch / dissipated energy, bound 2e-4;
+#: the former steps, bounded by the gap alone: 1.1e-4): 8.6e-5 at W_RTOL = 3; with the controller
+#: at its RADAU5 form (the smaller of the two factors) 2.4e-5, 7.7e-5 and 2.0e-4 at 1, 3 and 10,
+#: at 1.40e5, 1.27e5 and 1.17e5 rate evaluations per simulated second (cavity, 2.8 m/s)
 W_RTOL = 3.0
 
 
@@ -127,6 +128,13 @@ def _lagrange4(tk, tn, dn, out):
 
 
 @kernel
+def _grid_time(k, ds, t_final, tiny):
+    """The time of sample k, k ds [s], or the end of the run ``t_final`` where it rounds to it."""
+    tk = k * ds
+    return t_final if abs(tk - t_final) <= tiny else tk
+
+
+@kernel
 def _store(i, t, y, w, phase, U0a, U0rate, QF, ps2, ps1, m, res, Hbuf, pbuf, dy, ts, ys, ws, phases, dg):
     """Store sample i at (t, y) with its diagnostics (one rate evaluation; NaN if not finite)."""
     ts[i] = t
@@ -144,15 +152,16 @@ def _store(i, t, y, w, phase, U0a, U0rate, QF, ps2, ps1, m, res, Hbuf, pbuf, dy,
 def _controller(en, hh, h_acc, en_acc, rejected):
     """The factor on the accepted step hh for the next one, from its error norm ``en`` and, if
     ``h_acc`` > 0, the step before it (size ``h_acc``, norm ``en_acc``) in the same stretch:
-    Gustafsson's predictive controller (Hairer & Wanner, Solving ODEs II, IV.8, as in RADAU5), the
-    smaller of the elementary factor 0.9 en^-1/5 and its extrapolation of the trend of the last two
-    steps (h_n / h_n-1) (en_n-1 / en_n)^1/5, which foresees a shrinking step (the error grows
-    like 1/g^k towards closure) instead of being rejected there once a step; between 0.2 and 5,
-    at most 1 after a rejection."""
+    Gustafsson's predictive controller (Gustafsson 1994, ACM TOMS 20; Hairer & Wanner, Solving
+    ODEs II, IV.8), the elementary factor 0.9 en^-1/5 times the trend of the last two steps,
+    (h_n / h_n-1) (en_n-1 / en_n)^1/5: it foresees a shrinking step (the error grows like 1/g^k
+    towards closure), which the former PI control was rejected at about once a step, and a
+    growing one (the opening, whose time scale grows with the gap); between 0.2 and 5, at most 1
+    after a rejection."""
     e = max(en, 1e-10)
     fac = 0.9 * e ** (-1.0 / (ORDER_LOW + 1))
     if h_acc > 0.0:
-        fac = min(fac, fac * (hh / h_acc) * (max(en_acc, 1e-10) / e) ** (1.0 / (ORDER_LOW + 1)))
+        fac *= (hh / h_acc) * (max(en_acc, 1e-10) / e) ** (1.0 / (ORDER_LOW + 1))
     fac = min(5.0, max(0.2, fac))
     if rejected:
         fac = min(fac, 1.0)
@@ -388,7 +397,7 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
                     copy_into(dn[0], d0)
                     copy_into(dn[3], d3)
                 for _ in range(n_in):
-                    tk = k * ds
+                    tk = _grid_time(k, ds, t_final, tiny)
                     th = (tk - t) / hh
                     dense(th, hh, y, w, K, PW, ytry, dwtry)
                     ts[n_out] = tk
@@ -403,7 +412,7 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
                     n_out += 1
                     k += 1
             while k * ds <= t_new + tiny and n_out < max_out:
-                tk = k * ds
+                tk = _grid_time(k, ds, t_final, tiny)
                 th = min((tk - t) / hh, hi)
                 dense(th, hh, y, w, K, PW, ytry, dwtry)
                 _store(n_out, tk, ytry, dwtry, phase, U0a, U0rate, QF, ps2, ps1, m, res, Hbuf, pbuf, dy, ts, ys,
@@ -441,8 +450,8 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
         if not k1_ready:
             # a Rosenbrock-W step or an event ended the step: samples at its end
             while abs(k * ds - t) <= tiny and n_out < max_out:
-                _store(n_out, k * ds, y, w, phase, U0a, U0rate, QF, ps2, ps1, m, res, Hbuf, pbuf, dy, ts, ys, ws,
-                       phases, dg)
+                _store(n_out, _grid_time(k, ds, t_final, tiny), y, w, phase, U0a, U0rate, QF, ps2, ps1, m, res,
+                       Hbuf, pbuf, dy, ts, ys, ws, phases, dg)
                 stats[3] += 1
                 n_out += 1
                 k += 1

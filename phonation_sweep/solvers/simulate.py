@@ -369,17 +369,15 @@ def simulate(params: ModelParams | Model, U0: float | None, duration: float, *, 
                 y, w, phase, t, t1, dt, n_step, drive, U0_rate, model.flow_factor, ps2, ps1, gc, num.event_tol,
                 int(output_every), V1_max, V2_max, margs, n_grid, num.near_closure_substeps,
                 p.airways.tau_fraction, p.airways.gap_fraction)
-        chunks.append((ts[:n_out].copy(), ys[:n_out].copy(), ph[:n_out].copy(), ws[:n_out].copy(),
-                       dg[:n_out].copy()))
-        events.append((ev_t[:n_ev].copy(), ev_k[:n_ev].copy()))
+        # views: every call returns buffers of its own (the concatenation below copies them once)
+        chunks.append((ts[:n_out], ys[:n_out], ph[:n_out], ws[:n_out], dg[:n_out]))
+        events.append((ev_t[:n_ev], ev_k[:n_ev]))
         t = t1
         if prog is not None:
             prog.update(t)
     if status == 2:
         message = f"blew up at t = {chunks[-1][0][-1]:.6g} s (non-finite or runaway displacement)"
-    ts = np.concatenate([c[0] for c in chunks])
-    if abs(ts[-1] - duration) <= 1e-9 * dt:
-        ts[-1] = duration       # the grid's last sample k dt, rounded, is the end of the run
+    ts = np.concatenate([c[0] for c in chunks])     # the last sample at duration exactly (both integrators)
     ys = np.concatenate([c[1] for c in chunks])
     ph = np.concatenate([c[2] for c in chunks])
     work = np.concatenate([c[3] for c in chunks])
