@@ -72,3 +72,22 @@ def test_interpolated_sample_diagnostics_agree_with_a_fresh_evaluation(overrides
     assert np.mean(np.all(d[out] == 0, axis=1)) < 0.5       # interpolated samples
     assert np.all(np.percentile(rel, 99, axis=0) < 1e-3), np.percentile(rel, 99, axis=0)
     assert np.all(rel.max(axis=0) < 1e-2), rel.max(axis=0)
+
+
+def test_predictive_controller_foresees_shrinking_steps_and_rejects_few():
+    """Gustafsson's controller (``adaptive._controller``): after a shrinking step whose error grew
+    (towards closure) it proposes less than the elementary factor 0.9 en^-1/5, never more; at most 1
+    after a rejection.  On the flow inlet at 2.8 m/s (impacts, closures) fewer than 10 % of the steps
+    are rejected (the former PI control: 22 %, rejected about once a step towards each closure)."""
+    from phonation_sweep.physics.model import Model
+    from phonation_sweep.solvers.adaptive import _controller
+    from phonation_sweep.solvers.simulate import simulate
+
+    elementary = 0.9 * 0.5 ** -0.2
+    assert _controller(0.5, 0.7e-5, 1e-5, 0.2, False) < 0.8 * elementary
+    assert _controller(0.5, 1.3e-5, 1e-5, 0.7, False) == pytest.approx(elementary)
+    assert _controller(0.5, 1e-5, 0.0, 1.0, False) == pytest.approx(elementary)
+    assert _controller(0.01, 1e-5, 0.0, 1.0, True) == 1.0
+    ds = simulate(Model.from_params(get_preset("sidlof2005")), 2.8, 0.3)
+    assert ds.attrs["n_impacts"] > 20
+    assert ds.attrs["n_steps_rejected"] < 0.1 * ds.attrs["n_steps_accepted"]

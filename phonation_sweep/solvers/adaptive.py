@@ -78,9 +78,8 @@ N_MEM, H_AFTER_W, H_STIFF = 33, 1, 32
 MEM_GAIN = 1.25
 #: the Rosenbrock-W steps' tolerance, as a multiple of rtol, calibrated at the default rtol on the
 #: cavity's fold energy balance (tests/test_airways.py; mismatch / dissipated energy, bound 2e-4;
-#: the former steps, bounded by the gap alone: 1.1e-4): 8.6e-5 at W_RTOL = 3; with the controller
-#: at its RADAU5 form (the smaller of the two factors) 2.4e-5, 7.7e-5 and 2.0e-4 at 1, 3 and 10,
-#: at 1.40e5, 1.27e5 and 1.17e5 rate evaluations per simulated second (cavity, 2.8 m/s)
+#: the former steps, bounded by the gap alone: 1.1e-4): 2.4e-5, 7.7e-5 and 2.0e-4 at W_RTOL = 1, 3
+#: and 10, at 1.40e5, 1.27e5 and 1.17e5 rate evaluations per simulated second (cavity, 2.8 m/s)
 W_RTOL = 3.0
 
 
@@ -152,16 +151,18 @@ def _store(i, t, y, w, phase, U0a, U0rate, QF, ps2, ps1, m, res, Hbuf, pbuf, dy,
 def _controller(en, hh, h_acc, en_acc, rejected):
     """The factor on the accepted step hh for the next one, from its error norm ``en`` and, if
     ``h_acc`` > 0, the step before it (size ``h_acc``, norm ``en_acc``) in the same stretch:
-    Gustafsson's predictive controller (Gustafsson 1994, ACM TOMS 20; Hairer & Wanner, Solving
-    ODEs II, IV.8), the elementary factor 0.9 en^-1/5 times the trend of the last two steps,
-    (h_n / h_n-1) (en_n-1 / en_n)^1/5: it foresees a shrinking step (the error grows like 1/g^k
-    towards closure), which the former PI control was rejected at about once a step, and a
-    growing one (the opening, whose time scale grows with the gap); between 0.2 and 5, at most 1
-    after a rejection."""
+    Gustafsson's predictive controller as in RADAU5 (Gustafsson 1994, ACM TOMS 20; Hairer &
+    Wanner, Solving ODEs II, IV.8), the smaller of the elementary factor 0.9 en^-1/5 and its
+    extrapolation of the trend of the last two steps, (h_n / h_n-1) (en_n-1 / en_n)^1/5: it
+    foresees a shrinking step (the error grows like 1/g^k towards closure), which the former PI
+    control was rejected at about once a step; between 0.2 and 5, at most 1 after a rejection.
+    (The extrapolation alone, also in growth, spared 5 % more rate evaluations on the flow inlet
+    but moved the lung-side energy balance of tests/test_airways.py from 8.2e-7 to 1.1e-6 of the
+    lung's work, beyond the test's 1e-6.)"""
     e = max(en, 1e-10)
     fac = 0.9 * e ** (-1.0 / (ORDER_LOW + 1))
     if h_acc > 0.0:
-        fac *= (hh / h_acc) * (max(en_acc, 1e-10) / e) ** (1.0 / (ORDER_LOW + 1))
+        fac = min(fac, fac * (hh / h_acc) * (max(en_acc, 1e-10) / e) ** (1.0 / (ORDER_LOW + 1)))
     fac = min(5.0, max(0.2, fac))
     if rejected:
         fac = min(fac, 1.0)
