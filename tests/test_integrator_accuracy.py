@@ -84,10 +84,10 @@ def test_predictive_controller_foresees_shrinking_steps_and_rejects_few():
     from phonation_sweep.solvers.simulate import simulate
 
     elementary = 0.9 * 0.5 ** -0.2
-    assert _controller(0.5, 0.7e-5, 1e-5, 0.2, False) < 0.8 * elementary
-    assert _controller(0.5, 1.3e-5, 1e-5, 0.7, False) == pytest.approx(elementary)
-    assert _controller(0.5, 1e-5, 0.0, 1.0, False) == pytest.approx(elementary)
-    assert _controller(0.01, 1e-5, 0.0, 1.0, True) == 1.0
+    assert _controller(0.5, 0.7e-5, 1e-5, 0.2, False, 5) < 0.8 * elementary
+    assert _controller(0.5, 1.3e-5, 1e-5, 0.7, False, 5) == pytest.approx(elementary)
+    assert _controller(0.5, 1e-5, 0.0, 1.0, False, 5) == pytest.approx(elementary)
+    assert _controller(0.01, 1e-5, 0.0, 1.0, True, 5) == 1.0
     ds = simulate(Model.from_params(get_preset("sidlof2005")), 2.8, 0.3)
     assert ds.attrs["n_impacts"] > 20
     assert ds.attrs["n_steps_rejected"] < 0.1 * ds.attrs["n_steps_accepted"]

@@ -78,8 +78,8 @@ N_MEM, H_AFTER_W, H_STIFF = 33, 1, 32
 MEM_GAIN = 1.25
 #: the Rosenbrock-W steps' tolerance, as a multiple of rtol, calibrated at the default rtol on the
 #: cavity's fold energy balance (tests/test_airways.py; mismatch / dissipated energy, bound 2e-4;
-#: the former steps, bounded by the gap alone: 1.1e-4): 2.4e-5, 7.7e-5 and 2.0e-4 at W_RTOL = 1, 3
-#: and 10, at 1.40e5, 1.27e5 and 1.17e5 rate evaluations per simulated second (cavity, 2.8 m/s)
+#: the former steps, bounded by the gap alone: 1.1e-4): 3.9e-5, 9.5e-5 and 1.4e-4 at W_RTOL = 3, 5
+#: and 10, at 1.25e5, 1.21e5 and 1.16e5 rate evaluations per simulated second (cavity, 2.8 m/s)
 W_RTOL = 3.0
 
 
@@ -148,7 +148,7 @@ def _store(i, t, y, w, phase, U0a, U0rate, QF, ps2, ps1, m, res, Hbuf, pbuf, dy,
 
 
 @kernel
-def _controller(en, hh, h_acc, en_acc, rejected):
+def _controller(en, hh, h_acc, en_acc, rejected, k):
     """The factor on the accepted step hh for the next one, from its error norm ``en`` and, if
     ``h_acc`` > 0, the step before it (size ``h_acc``, norm ``en_acc``) in the same stretch:
     Gustafsson's predictive controller as in RADAU5 (Gustafsson 1994, ACM TOMS 20; Hairer &
@@ -156,13 +156,14 @@ def _controller(en, hh, h_acc, en_acc, rejected):
     extrapolation of the trend of the last two steps, (h_n / h_n-1) (en_n-1 / en_n)^1/5: it
     foresees a shrinking step (the error grows like 1/g^k towards closure), which the former PI
     control was rejected at about once a step; between 0.2 and 5, at most 1 after a rejection.
+    ``k`` is the order of the error estimate plus 1 (5 for Dormand-Prince, 3 for ROS34PW2).
     (The extrapolation alone, also in growth, spared 5 % more rate evaluations on the flow inlet
     but moved the lung-side energy balance of tests/test_airways.py from 8.2e-7 to 1.1e-6 of the
     lung's work, beyond the test's 1e-6.)"""
     e = max(en, 1e-10)
-    fac = 0.9 * e ** (-1.0 / (ORDER_LOW + 1))
+    fac = 0.9 * e ** (-1.0 / k)
     if h_acc > 0.0:
-        fac = min(fac, fac * (hh / h_acc) * (max(en_acc, 1e-10) / e) ** (1.0 / (ORDER_LOW + 1)))
+        fac = min(fac, fac * (hh / h_acc) * (max(en_acc, 1e-10) / e) ** (1.0 / k))
     fac = min(5.0, max(0.2, fac))
     if rejected:
         fac = min(fac, 1.0)
@@ -222,6 +223,8 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
     rejected = False
     j_ready = False    # J of a rejected Rosenbrock-W step, kept for the shorter one from the same state
     rejected_w = False
+    hw_acc = 0.0       # the last accepted Rosenbrock-W step of this run of them and its error norm
+    enw_acc = 1.0
     mem = 0            # the step memory's index that the next accepted explicit step is to update
     after_w = False
     while t1 - t > tiny and status == 0:
@@ -282,8 +285,9 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
                 if hmem[H_STIFF] < H_MIN:
                     status = 2
                 continue
-            fac_w = min(5.0, max(0.2, 0.9 * max(en, 1e-10) ** (-1.0 / (ORDER_EMBEDDED + 1))))
-            hmem[H_STIFF] = hh * (min(fac_w, 1.0) if rejected_w else fac_w)
+            hmem[H_STIFF] = hh * _controller(en, hh, hw_acc, enw_acc, rejected_w, ORDER_EMBEDDED + 1)
+            hw_acc = hh
+            enw_acc = en
             rejected_w = False
             j_ready = False
             stats[2] += 1
@@ -315,6 +319,7 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
                     mem = H_AFTER_W
             hh = min(h, t1 - t)
             j_ready = False
+            hw_acc = 0.0
             dp_step(y, t, hh, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, K, PW, tmp, ynew, yerr, dw)
             stats[3] += 6
             en = _norm(yerr, y, ynew, scale, rtol, ns)
@@ -328,7 +333,7 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
             stats[0] += 1
             tau_next = res[D_TAU] if (ns > 4 and phase == 1) else np.inf
             _diag_row(res, K[6], ynew, t + hh, U0a, U0rate, QF, d3)     # the diagnostics at the step's end
-            fac = _controller(en, hh, h_acc, en_acc, rejected)
+            fac = _controller(en, hh, h_acc, en_acc, rejected, ORDER_LOW + 1)
             if mem > 0:
                 # the step memory: the first accepted step after an event (or Rosenbrock-W steps),
                 # at most MEM_GAIN times longer where it was accepted at once
@@ -442,6 +447,7 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
             # explicit step as long as the first one after the last event of this kind
             phase, n_ev = apply_events(ev, t_new, y, phase, c, ev_t, ev_kind, n_ev)
             h_acc = 0.0
+            hw_acc = 0.0
             after_w = False
             if hmem[ev] > 0.0:
                 h = hmem[ev]
