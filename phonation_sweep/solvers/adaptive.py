@@ -72,7 +72,8 @@ HIST_GAP = 0.3
 #: Q_in + Phi . V', relaxes with tau; positions and P_sub are not stiff)
 J_COL0, J_COL1 = 2, 5
 #: the step memory (``step_memory``): index 0 the next trial step, index ev (an event mask, < 32)
-#: the first explicit step after the last such event, H_AFTER_W after the last Rosenbrock-W step
+#: the first explicit step after the last such event, H_AFTER_W after the last Rosenbrock-W step,
+#: H_STIFF the next trial Rosenbrock-W step
 N_MEM, H_AFTER_W, H_STIFF = 33, 1, 32
 #: a remembered step that was accepted at once is stored at most MEM_GAIN times longer
 MEM_GAIN = 1.25
@@ -179,10 +180,12 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
     and at t1 if t1 is ``t_final`` off the grid.  ``hmem`` (``step_memory``, changed in place, so
     that the next call goes on from here) holds the next trial step [s] at index 0 and, at index
     ``ev`` (an event mask) and ``H_AFTER_W``, the first explicit step after the last such event
-    and after the last Rosenbrock-W step (0 where there was none yet).
+    and after the last Rosenbrock-W step (0 where there was none yet), at ``H_STIFF`` the next trial
+    Rosenbrock-W step.
     Returns (ts, ys, ws, phases, n_out, ev_t, ev_kind, n_ev, y, w, phase, status, k, dg, h, stats):
     as ``simulate.integrate`` but ``k``, the index of the next sample, ``h`` the next trial step
-    and ``stats`` = (accepted steps, rejected steps, Rosenbrock-W steps, rate evaluations).
+    and ``stats`` = (accepted explicit steps, rejected steps of both kinds, accepted Rosenbrock-W
+    steps, rate evaluations).
     """
     ns = y0.shape[0]
     c = m[5]
