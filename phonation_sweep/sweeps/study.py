@@ -184,10 +184,10 @@ class Study:
 # ---------------------------------------------------------------------------------------------
 def _default_chunk_size(n: int, threshold, nonlinear, bifurcation, base) -> int:
     """Points per task when the study does not say.  Threshold points of the seed's flow inlet
-    without criticality or sensitivities cost 1-2 ms, while each chunk costs the client a store
-    write of about 20 ms: at least 16 chunks of at most 400 points (the per-chunk costs then stay
-    near 5 % of a 10^4-point map).  Anything dearer per point: at least 32 chunks of at most 100
-    points, 4 with nonlinear runs."""
+    without criticality or sensitivities cost a few ms, while each chunk costs the client a store
+    write (both measured in docs/performance.md's generated blocks): at least 16 chunks of at
+    most 400 points keep the per-chunk costs a small part of a 10^4-point map.  Anything dearer
+    per point: at least 32 chunks of at most 100 points, 4 with nonlinear runs."""
     cheap = (nonlinear is None and bifurcation is None and threshold is not None and threshold.criticality == "none"
              and not threshold.sensitivities and not is_family(base) and base.airways.inlet == "flow")
     if cheap:
