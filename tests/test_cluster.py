@@ -79,6 +79,7 @@ def test_worker_killed_mid_sweep_loses_and_repeats_nothing(cluster, tmp_path, mo
         c.wait_for_workers(2, timeout=60)
         names = {addr: w["name"] for addr, w in c.scheduler_info()["workers"].items()}
         pids = {names[addr]: pid for addr, pid in c.run(os.getpid).items()}
+        c.run(__import__, "cluster_points")   # both import the solver now, not one behind the other
     assert set(pids) == {"wa", "wb"}
     study = parse_study({"chunk_size": 3,
                          "axes": {"eta": {"values": [1.5, 2.0, 2.5, 3.0, 4.0], "unit": "1"},
@@ -98,8 +99,13 @@ def test_worker_killed_mid_sweep_loses_and_repeats_nothing(cluster, tmp_path, mo
 
     monkeypatch.setattr(CheckpointStore, "write", recording_write)
 
+    def by_both():   # a third of the points done, some of them by the worker to be killed (a
+        # worker still compiling under load can be passed by the other for the whole first third)
+        lines = log.read_text().splitlines() if log.exists() else []
+        return len(lines) >= study.n_points // 3 and any(int(ln.split()[1]) == pids["wa"] for ln in lines)
+
     def kill_when_a_third_is_done():
-        wait_for(lambda: log.exists() and len(log.read_text().splitlines()) >= study.n_points // 3, 60, "points")
+        wait_for(by_both, 60, "points")
         with saved_lock:
             os.kill(pids["wa"], signal.SIGKILL)
             saved_at_kill.update(saved)
