@@ -63,8 +63,11 @@ def run(cmd: list[str], store: Path, stop_at: int | None, sig: int) -> dict:
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     ps = psutil.Process(proc.pid)
     client = worker = 0
+    load = [os.getloadavg()[0]] * 2     # the 1-minute load average's least and largest, sampled
     sent = False
     while proc.poll() is None:
+        now = os.getloadavg()[0]
+        load = [min(load[0], now), max(load[1], now)]
         try:
             client = max(client, ps.memory_info().rss)
             for ch in ps.children(recursive=True):
@@ -77,7 +80,7 @@ def run(cmd: list[str], store: Path, stop_at: int | None, sig: int) -> dict:
         time.sleep(0.2)
     out, err = proc.communicate()
     return {"rc": proc.returncode, "wall": time.perf_counter() - t0, "client": client / 1e6,
-            "worker": worker / 1e6, "out": out.strip(), "err": err.strip()}
+            "worker": worker / 1e6, "out": out.strip(), "err": err.strip(), "load": load}
 
 
 def main(argv=None) -> int:
@@ -140,11 +143,12 @@ def main(argv=None) -> int:
         _sys.path.insert(0, str(ROOT / "scripts"))
         from airways_tables import write_blocks
 
-        load1 = os.getloadavg()[0]
+        lo = min(first["load"][0], second["load"][0])
+        hi = max(first["load"][1], second["load"][1])
         client = max(first["client"], second["client"])
         write_blocks({"large_store": (
             f"Measured with `benchmarks/bench_large_store.py --points {args.points} --workers {args.workers} --write` "
-            f"(the real threshold solver, load average {load0:.0f}-{load1:.0f} on {os.cpu_count()} cores shared with "
+            f"(the real threshold solver, load average {lo:.0f}-{hi:.0f} during the runs on {os.cpu_count()} cores shared with "
             f"other jobs): {n:,} points in {study.n_chunks} chunks, interrupted with "
             f"{'Ctrl-C' if args.signal == 'int' else 'SIGKILL'} when {saved} chunks were saved, then resumed "
             f"({'nothing redone' if not redone else '; '.join(redone)}).  Wall time {first['wall']:.0f} s + "
