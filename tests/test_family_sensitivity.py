@@ -4,8 +4,6 @@ against differences of the family threshold search itself, on the Ishizaka & Fla
 convergent rest glottis: a smooth branch) and the body-cover preset; plus the relations that hold
 exactly (scaling invariances of the equations, module docstring of family_sensitivity)."""
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -152,16 +150,19 @@ def test_names_applicable_absent_and_refused():
         family_threshold_sensitivities(p, none, "all", difference="sideways")
 
 
-def test_cli_json():
-    out = subprocess.run([sys.executable, "-m", "phonation_sweep", "threshold", "--preset", "ishizaka_flanagan1972",
-                          "--sensitivities", "all", "--criticality", "none", "--json"],
-                         capture_output=True, text=True, check=True).stdout
-    sens = json.loads(out)["sensitivities"]
+def test_cli_json(capsys):
+    """In-process through cli.main (what `python -m phonation_sweep` calls): a subprocess would pay the
+    imports and the cache load again for the same check; the module-entry path has its own tests."""
+    from phonation_sweep.cli import main
+
+    assert main(["threshold", "--preset", "ishizaka_flanagan1972", "--sensitivities", "all",
+                 "--criticality", "none", "--json"]) == 0
+    sens = json.loads(capsys.readouterr().out)["sensitivities"]
     assert set(sens["k1"]) == {"dP_sub_crit", "df_crit", "elasticity_P_sub_crit", "unit"}
     assert sens["k1"]["unit"] == "N/m" and "rho" not in sens
-    bad = subprocess.run([sys.executable, "-m", "phonation_sweep", "threshold", "--preset", "ishizaka_flanagan1972",
-                          "--sensitivities", "Ps"], capture_output=True, text=True)
-    assert bad.returncode == 2 and "Ps" in bad.stderr and "Traceback" not in bad.stderr
+    assert main(["threshold", "--preset", "ishizaka_flanagan1972", "--sensitivities", "Ps"]) == 2
+    err = capsys.readouterr().err
+    assert "Ps" in err and "Traceback" not in err and err.count("\n") == 1
 
 
 # ---- studies: [threshold] sensitivities, the dominant-parameter map, the SALib screening ----

@@ -81,7 +81,12 @@ def test_window_size_follows_the_worker_threads_and_keeps_the_last_on_error():
 
 
 def test_distributed_sweep_through_a_narrow_window_equals_serial(tmp_path, monkeypatch):
-    """12 chunks through a window of 2 on a 2-worker cluster: the same cube as --serial."""
+    """12 chunks through a window of 2 on a 2-worker cluster: the same cube as --serial.
+
+    The window is the client's (collect.SubmitWindow), so the cluster's workers are threads
+    (processes=False): worker processes would add about 5 s of CPU (their start-up and imports) for
+    the same check; a sweep on process workers equal to --serial is tests/test_sweep.py's
+    (its module `client`)."""
     distributed = pytest.importorskip("distributed")
     monkeypatch.setattr(collect, "MIN_WINDOW", 2)
     monkeypatch.setattr(collect, "WINDOW_PER_THREAD", 1)
@@ -94,7 +99,7 @@ def test_distributed_sweep_through_a_narrow_window_equals_serial(tmp_path, monke
     monkeypatch.setattr(SubmitWindow, "fill", watched)
     study = small_study()
     ref = run_sweep(study, tmp_path / "serial.zarr", serial=True, point_fn=cheap_point, progress=False)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None,
                                   silence_logs=logging.ERROR) as cluster, distributed.Client(cluster) as client:
         out = run_sweep(study, tmp_path / "dist.zarr", client=client, point_fn=cheap_point, progress=False)
         assert not [k for k in client.futures if str(k).startswith("sweep-")]   # nothing left held
