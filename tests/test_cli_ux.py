@@ -22,32 +22,59 @@ from phonation_sweep.sweeps.sweep import run_sweep
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _interrupt(args, cwd, wait_for: str, timeout: float = 120.0):
+def _interrupt(args, cwd, wait_for: str, timeout: float = 600.0, prelude: str = ""):
     """Start the CLI in its own process group, send SIGINT to the group (as a terminal's Ctrl-C
-    does) once ``wait_for`` appears on stderr, and return (returncode, stderr)."""
+    does) once ``wait_for`` appears on stderr, and return (returncode, stderr).
+
+    No fixed sleep: the signal goes only after the progress marker, so a loaded machine (a slow
+    compile, a slow start) delays the signal instead of sending it too early. A thread reads stderr,
+    so a child that never prints the marker fails the test after ``timeout`` s instead of hanging it;
+    the child is killed on any failure. ``prelude``: Python run in the child before cli.main (as
+    ``python -m phonation_sweep`` runs it)."""
+    import queue
+    import threading
+
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    p = subprocess.Popen([sys.executable, "-m", "phonation_sweep", *args], cwd=cwd, env=env,
+    code = f"{prelude}\nfrom phonation_sweep.cli import main\nraise SystemExit(main({list(args)!r}))"
+    p = subprocess.Popen([sys.executable, "-c", code], cwd=cwd, env=env,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    lines = []
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        line = p.stderr.readline()
-        if not line:
-            break
-        lines.append(line)
-        if wait_for in line:
-            break
-    assert any(wait_for in ln for ln in lines), "".join(lines)
-    os.killpg(p.pid, signal.SIGINT)
-    _, rest = p.communicate(timeout=timeout)
-    return p.returncode, "".join(lines) + rest
+    lines: queue.Queue = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(ln) for ln in iter(p.stderr.readline, "")] + [lines.put(None)],
+                     daemon=True).start()
+    seen: list[str] = []
+    try:
+        deadline = time.monotonic() + timeout
+        while not any(wait_for in ln for ln in seen):
+            try:
+                line = lines.get(timeout=max(0.0, deadline - time.monotonic()))
+            except queue.Empty:
+                pytest.fail(f"no {wait_for!r} on stderr within {timeout} s:\n" + "".join(seen))
+            if line is None:
+                pytest.fail(f"exited ({p.wait()}) before {wait_for!r} appeared:\n" + "".join(seen))
+            seen.append(line)
+        os.killpg(p.pid, signal.SIGINT)
+        p.wait(timeout=timeout)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
+    while (line := lines.get(timeout=timeout)) is not None:
+        seen.append(line)
+    p.stdout.close()
+    return p.returncode, "".join(seen)
 
 
 @pytest.mark.slow
-def test_ctrl_c_in_simulate_is_one_line_exit_130_nothing_written(tmp_path, monkeypatch):
+def test_ctrl_c_in_simulate_is_one_line_exit_130_nothing_written(tmp_path):
+    """Ctrl-C during a run: exit 130, one line, no file (not even a partial or temporary one).
+
+    The child prints a progress line after every segment (PROGRESS_INTERVAL = 0, not the 3 s of
+    wall time that a fast integrator might finish 20 s within), and the signal goes after the first
+    one, with 19.95 simulated seconds still to run whatever the machine's load."""
     out = tmp_path / "sim.nc"
     rc, err = _interrupt(["simulate", "--U0", "2.8", "--duration", "20", "--out", str(out)], tmp_path,
-                         wait_for="simulated")
+                         wait_for="  simulated ",
+                         prelude="import phonation_sweep.solvers.simulate as s; s.PROGRESS_INTERVAL = 0.0")
     assert rc == 130, err
     assert err.rstrip().splitlines()[-1] == "interrupted" and "Traceback" not in err, err
     assert not out.exists() and not list(tmp_path.iterdir()), list(tmp_path.iterdir())
