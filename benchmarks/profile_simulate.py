@@ -10,14 +10,14 @@ import time
 
 import numpy as np
 
-from bench_simulate import CASES
-from phonation_sweep.physics.model import Model, evaluate_rows
+from bench_simulate import CASES, _timed
+from phonation_sweep.physics.model import Model
 from phonation_sweep.physics.presets import get_preset
 import phonation_sweep.solvers.simulate as sim
 
 
 def _states(model, ds):
-    """The run's sampled states (every 5th, at most 10^4) as rows for ``evaluate_rows``."""
+    """The run's sampled states (every 5th, at most 10^4) as rows for ``Model.rates``."""
     cols = [ds[v].values for v in ("V1", "V2", "V1_dot", "V2_dot")]
     if model.n_state > 4:
         cols.append(ds["Q_in"].values / (2 * model.params.geometry.h))
@@ -46,26 +46,21 @@ def main():
         if only and name not in only:
             continue
         m = Model.from_params(p.with_overrides(over))
-        kw = {"P_lung": P_lung} if P_lung is not None else {}
-        sim.simulate(m, U0, 0.01, **kw)               # compile / load the cache
+        _timed(m, U0, P_lung, 0.01)                   # compile / load the cache
         best = None
         for _ in range(3):
             kernel_cpu[0] = 0.0
-            c0 = time.process_time()
-            ds = sim.simulate(m, U0, T, **kw)
-            total = time.process_time() - c0
+            ds, total = _timed(m, U0, P_lung, T)
             if best is None or total < best[0]:
                 best = (total, kernel_cpu[0], ds)
         total, kern, ds = best
         Y = _states(m, ds)
-        out = np.empty_like(Y)
-        c2, c1 = m.static_psub_coef
-        args = (P_lung if P_lung is not None else U0, m.flow_factor, c2, c1, 1, m.kernel_args(), m.geometry.x.size)
-        evaluate_rows(Y[:2], *args, out[:2])
+        drive = P_lung if P_lung is not None else U0
+        m.rates(Y[:2], drive, phase=1)                # compile / load the cache
         t_eval = np.inf
         for _ in range(5):
             c0 = time.process_time()
-            evaluate_rows(Y, *args, out)
+            m.rates(Y, drive, phase=1)
             t_eval = min(t_eval, (time.process_time() - c0) / len(Y))
         a = ds.attrs
         n_ev, n_acc, n_rej, n_w = (a["n_rate_evaluations"], a["n_steps_accepted"], a["n_steps_rejected"],

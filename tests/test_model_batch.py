@@ -35,8 +35,15 @@ def test_rows_are_the_rates_of_one_call_per_model(inlet):
         rate, P_sub = m.steady_rate(Y[i], drive[i])
         np.testing.assert_array_equal(dy[i], rate)
         assert psub[i] == P_sub
-        np.testing.assert_array_equal(dy[i], m.rates(Y[i:i + 1], drive[i], phase=1)[0])
+        np.testing.assert_array_equal(dy[i], m.rate(Y[i], drive[i], phase=1))
     for phase in (-1, 0):
         dy_phase = steady_rates(stack(models), index, Y, drive, phase=phase)[0]
         for i in range(0, k, 7):
-            np.testing.assert_array_equal(dy_phase[i], models[index[i]].rates(Y[i:i + 1], drive[i], phase=phase)[0])
+            np.testing.assert_array_equal(dy_phase[i], models[index[i]].rate(Y[i], drive[i], phase=phase))
+    # Model.rates is evaluate_rows's case of one model (model._stack_one): k rows, one call, the numbers of
+    # k calls of Model.rate
+    for phase in (-1, 0, 1):
+        rows = Y[index == 0]
+        many = base.rates(rows, drive[0], phase=phase)
+        for i in range(rows.shape[0]):
+            np.testing.assert_array_equal(many[i], base.rate(rows[i], drive[0], phase=phase))

@@ -166,18 +166,27 @@ def evaluate(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, dy):
 
 
 @kernel
-def evaluate_rows(Y, U0, QF, ps2, ps1, phase, m, n_grid, out):
-    """``evaluate`` at t = 0 (steady drive U0) for every row of the states ``Y`` into the rows of
-    ``out``: the same numbers as one ``Model.rate`` call per row, in one compiled call."""
+def evaluate_rows(Y, drive, index, phase, QF, PS, FL, M, B, K, CT, AW, GEO, X, NX, A_REST, PHI, PHI_INT, COEF,
+                    dy_out, psub_out):
+    """For each row i: ``evaluate`` at t = 0 for the state Y[i], the steady drive drive[i] and the
+    model j = index[i] of the stacked arrays (``model_batch.stack``; one model's: ``_stack_one``; its
+    channel the stacked geometry GEO[j]: the first NX nodes of its grid), the rate into dy_out[i] and
+    Model.steady_rate's P_sub into psub_out[i]: the numbers of one ``Model.rate`` call per row."""
+    n_grid = X.shape[1]
     res = np.zeros(D_SIZE)
     Hbuf = np.empty(n_grid)
     pbuf = np.empty((4, n_grid))
     dy = np.empty(Y.shape[1])
     for i in range(Y.shape[0]):
+        j = index[i]
+        g = GEO[j]
+        n = NX[g]
+        m = (FL[j], X[g, :n], A_REST[g, :n], PHI[g], PHI_INT[g], COEF[g], M[j], B[j], K[j], CT[j], AW[j])
         res[:] = 0.0
-        evaluate(Y[i], 0.0, U0, 0.0, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, dy)
-        for j in range(dy.shape[0]):
-            out[i, j] = dy[j]
+        evaluate(Y[i], 0.0, drive[i], 0.0, QF[j], PS[j, 0], PS[j, 1], phase, m, res, Hbuf, pbuf, dy)
+        for k in range(dy.shape[0]):
+            dy_out[i, k] = dy[k]
+        psub_out[i] = res[R_PSUB0] if (AW[j][AW_INLET] == 0.0 or res[R_OPEN] != 0.0) else res[D_PSUB]
 
 
 @kernel
@@ -190,6 +199,16 @@ def aero_generalized_force(res, dy):
     qd = dy[4]
     return (res[R_F0] + res[R_FA] * dy[2] + res[R_FA + 1] * dy[3] + res[R_FQ] * qd,
             res[R_F0 + 1] + res[R_FA + 2] * dy[2] + res[R_FA + 3] * dy[3] + res[R_FQ + 1] * qd)
+
+
+def _stack_one(model: Model) -> tuple:
+    """``model_batch.stack([model])`` without copies: the arrays of one model as views with a first
+    axis of length 1, in the order ``evaluate_rows`` takes them after ``phase``."""
+    g, st = model.geometry, model.structure
+    return (np.array([model.flow_factor]), np.array([model.static_psub_coef], dtype=float), model.fl[None],
+            st.M[None], st.B[None], st.K[None], model.ct[None], model.aw[None], np.zeros(1, dtype=np.int64),
+            g.x[None], np.array([g.x.shape[0]], dtype=np.int64), g.a_rest[None], g.phi[None], g.Phi[None],
+            np.asarray(g.coef)[None])
 
 
 @lru_cache(maxsize=1024)
@@ -313,9 +332,10 @@ class Model:
         """``rate`` for each row of the states ``Y`` (k, n_state) at the steady drive U0, in one
         compiled call (the same numbers as k calls of ``rate``)."""
         Y = np.ascontiguousarray(Y, dtype=float)
+        k = Y.shape[0]
         out = np.empty_like(Y)
-        c2, c1 = self.static_psub_coef
-        evaluate_rows(Y, U0, self.flow_factor, c2, c1, phase, self.kernel_args(), self.geometry.x.shape[0], out)
+        evaluate_rows(Y, np.full(k, U0, dtype=float), np.zeros(k, dtype=np.int64), phase, *_stack_one(self), out,
+                      np.empty(k))
         return out
 
     def loads(self, y, U0: float, U0_dot: float = 0.0, phase: int = -1, frozen: bool = False) -> dict:

@@ -5,43 +5,19 @@ A finite difference over every parameter evaluates the right-hand side of some f
 per model and state costs more in Python and numba's dispatch than in the kernel itself.
 ``steady_rates(stack(models), index, Y, drive)`` takes the models' arrays stacked (grids padded to the
 longest; the kernel reads only a grid's own nodes) and evaluates every row (model index, state, drive) with the same
-compiled ``model.evaluate``: the rate is ``Model.steady_rate``'s, and the subglottal pressure, bit for
-bit (``tests/test_model_batch.py``).
+compiled ``model.evaluate`` (the kernel ``model.evaluate_rows``, whose case of one model is
+``Model.rates``): the rate is ``Model.steady_rate``'s, and the subglottal pressure, bit for bit
+(``tests/test_model_batch.py``).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .flow import R_OPEN, R_PSUB0
-from .kernel import kernel
-from .model import AW_INLET, D_PSUB, D_SIZE, Model, evaluate
-
-
-@kernel
-def _rows_of_models(Y, drive, index, phase, QF, PS, FL, M, B, K, CT, AW, GEO, X, NX, A_REST, PHI, PHI_INT, COEF,
-                    dy_out, psub_out):
-    """For each row i: ``evaluate`` at t = 0 for the state Y[i], the steady drive drive[i] and the
-    model j = index[i] of the stacked arrays (its channel the stacked geometry GEO[j]: the first NX
-    nodes of its grid), the rate into dy_out[i] and Model.steady_rate's P_sub into psub_out[i]."""
-    n_grid = X.shape[1]
-    res = np.zeros(D_SIZE)
-    Hbuf = np.empty(n_grid)
-    pbuf = np.empty((4, n_grid))
-    dy = np.empty(Y.shape[1])
-    for i in range(Y.shape[0]):
-        j = index[i]
-        g = GEO[j]
-        n = NX[g]
-        m = (FL[j], X[g, :n], A_REST[g, :n], PHI[g], PHI_INT[g], COEF[g], M[j], B[j], K[j], CT[j], AW[j])
-        res[:] = 0.0
-        evaluate(Y[i], 0.0, drive[i], 0.0, QF[j], PS[j, 0], PS[j, 1], phase, m, res, Hbuf, pbuf, dy)
-        for k in range(dy.shape[0]):
-            dy_out[i, k] = dy[k]
-        psub_out[i] = res[R_PSUB0] if (AW[j][AW_INLET] == 0.0 or res[R_OPEN] != 0.0) else res[D_PSUB]
+from .model import evaluate_rows
 
 
 def stack(models) -> tuple:
-    """The arrays of ``models`` stacked along a first axis, in the order ``_rows_of_models`` takes
+    """The arrays of ``models`` stacked along a first axis, in the order ``model.evaluate_rows`` takes
     them after ``phase``: per model, then their distinct channel geometries (most steps keep the
     model's own) with each model's geometry row, the grids padded with zeros to the longest."""
     geos = {}
@@ -80,6 +56,6 @@ def steady_rates(stacked: tuple, index, Y, drive, phase: int = 1) -> tuple[np.nd
     Y = np.ascontiguousarray(Y, dtype=float)
     dy = np.empty_like(Y)
     psub = np.empty(Y.shape[0])
-    _rows_of_models(Y, np.ascontiguousarray(drive, dtype=float), np.ascontiguousarray(index, dtype=np.int64),
-                    phase, *stacked, dy, psub)
+    evaluate_rows(Y, np.ascontiguousarray(drive, dtype=float), np.ascontiguousarray(index, dtype=np.int64),
+                  phase, *stacked, dy, psub)
     return dy, psub
