@@ -10,7 +10,7 @@ in a child process on the eta x gap grid of ``bench_large_store.py``, with a syn
 client's own work dominates; a message at about 7 % of the points, like the real solver's divergence
 edge), sends it Ctrl-C when a fraction ``--interrupt`` of the chunks is saved, then runs the same
 command again, which resumes (as ``bench_large_store.py`` does with the real solver).  The child
-samples its own RSS every 0.05 s (psutil) and books it to the phase it is in:
+samples its own RSS every 0.05 s (``shared.MemorySampler``) and books it to the phase it is in:
 
 * ``prepare``: the rerun rule (``resume.prepare_output``), ``verify``: the check of the saved chunks
   before the run, ``running``: the chunks on the cluster, ``finalize``: the finished store made a
@@ -33,11 +33,10 @@ import signal
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
-import psutil
+from shared import MemorySampler     # benchmarks/shared.py (this script's folder is on the path)
 
 ROOT = Path(__file__).resolve().parents[1]
 PHASES = ("prepare", "verify", "running", "finalize", "compact", "summary", "other")
@@ -47,30 +46,23 @@ class PhaseMeter:
     """RSS (and optionally tracemalloc) peaks per phase; phases nest (a stack)."""
 
     def __init__(self, trace: bool = False):
-        self.me, self.trace = psutil.Process(), trace
+        self.trace = trace
         self.rss = dict.fromkeys(PHASES, 0)
         self.traced = dict.fromkeys(PHASES, 0)
         self.stack = ["other"]
         self.top: dict[str, list[str]] = {}
-        self.done = threading.Event()
         if trace:
             import tracemalloc
 
             tracemalloc.start()
-        self.thread = threading.Thread(target=self._sample, daemon=True)
-        self.thread.start()
+        self.meter = MemorySampler(every=0.05, book=self._book)
 
-    def _sample(self) -> None:
-        while not self.done.is_set():
-            self._book()
-            time.sleep(0.05)
-
-    def _book(self) -> None:
+    def _book(self, rss: int, _children: int) -> None:
         ph = self.stack[-1]
-        self.rss[ph] = max(self.rss[ph], self.me.memory_info().rss)
+        self.rss[ph] = max(self.rss[ph], rss)
 
     def _switch(self, leaving: bool = False) -> None:
-        self._book()
+        self.meter.sample()
         if self.trace:
             import tracemalloc
 
@@ -97,8 +89,7 @@ class PhaseMeter:
 
     def result(self) -> dict:
         self._switch()
-        self.done.set()
-        self.thread.join()
+        self.meter.stop()
         return {"rss": {k: v / 1e6 for k, v in self.rss.items()},
                 "traced": {k: v / 1e6 for k, v in self.traced.items()} if self.trace else None,
                 "top": self.top}

@@ -28,6 +28,8 @@ from pathlib import Path
 
 import psutil
 
+from shared import MemorySampler     # benchmarks/shared.py (this script's folder is on the path)
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -61,24 +63,18 @@ def run(cmd: list[str], store: Path, stop_at: int | None, sig: int) -> dict:
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])}
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    ps = psutil.Process(proc.pid)
-    client = worker = 0
+    meter = MemorySampler(proc.pid, every=0.2, children=True)
     load = [os.getloadavg()[0]] * 2     # the 1-minute load average's least and largest, sampled
     sent = False
     while proc.poll() is None:
         now = os.getloadavg()[0]
         load = [min(load[0], now), max(load[1], now)]
-        try:
-            client = max(client, ps.memory_info().rss)
-            for ch in ps.children(recursive=True):
-                worker = max(worker, ch.memory_info().rss)
-        except psutil.Error:
-            pass
         if stop_at is not None and not sent and records(store) >= stop_at:
             proc.send_signal(sig)
             sent = True
         time.sleep(0.2)
     out, err = proc.communicate()
+    client, worker = meter.stop()
     return {"rc": proc.returncode, "wall": time.perf_counter() - t0, "client": client / 1e6,
             "worker": worker / 1e6, "out": out.strip(), "err": err.strip(), "load": load}
 

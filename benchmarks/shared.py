@@ -10,8 +10,12 @@
 * :func:`eta_gap_study`: the eta x gap threshold map of the sweep benchmarks (``bench_sweep.py``,
   ``bench_large_store.py``): a side x side grid, eta 1.2-4, gap 0.1-0.6 mm, criticality none; as the
   raw study (a dict for ``parse_study``) or, :func:`eta_gap_toml`, as the text of a study file.
+* :class:`MemorySampler`: the peak resident memory of a process and of the largest of its children,
+  sampled on a thread (psutil; ``bench_client_memory.py``, ``bench_large_store.py``).
 """
 from __future__ import annotations
+
+import threading
 
 #: the axes of the eta x gap benchmark map: name -> (start, stop, unit)
 ETA_GAP_AXES = {"eta": (1.2, 4.0, "1"), "gap": (0.1, 0.6, "mm")}
@@ -63,3 +67,45 @@ def eta_gap_toml(side: int, title: str = "large threshold grid") -> str:
     axes = "".join(f'[axes.{k}]\nstart = {a}\nstop = {b}\nnum = {side}\nunit = "{u}"\n'
                    for k, (a, b, u) in ETA_GAP_AXES.items())
     return f'title = "{title}"\n{axes}[threshold]\ncriticality = "none"\n'
+
+
+class MemorySampler:
+    """Peak RSS [bytes] of the process ``pid`` (default: this one) and, with ``children``, of the
+    largest of its child processes (recursively), sampled every ``every`` s on a daemon thread
+    (psutil) from construction until :meth:`stop`.  ``book(rss, child_rss)`` is called with each
+    sample (e.g. to book it to a phase); :meth:`sample` takes one at once.  A process that has just
+    exited gives no sample."""
+
+    def __init__(self, pid: int | None = None, every: float = 0.05, children: bool = False, book=None):
+        import psutil
+
+        self._error = psutil.Error
+        self.ps, self.children, self.book = psutil.Process(pid), children, book
+        self.peak = self.child_peak = 0
+        self._lock = threading.Lock()
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._run, args=(every,), daemon=True)
+        self._thread.start()
+
+    def _run(self, every: float) -> None:
+        while not self._done.is_set():
+            self.sample()
+            self._done.wait(every)
+
+    def sample(self) -> None:
+        with self._lock:
+            try:
+                rss = self.ps.memory_info().rss
+                child = max((c.memory_info().rss for c in self.ps.children(recursive=True)), default=0) \
+                    if self.children else 0
+            except self._error:
+                return
+            self.peak, self.child_peak = max(self.peak, rss), max(self.child_peak, child)
+            if self.book is not None:
+                self.book(rss, child)
+
+    def stop(self) -> tuple[int, int]:
+        """Stop sampling: (peak RSS, peak RSS of the largest child) [bytes]."""
+        self._done.set()
+        self._thread.join()
+        return self.peak, self.child_peak
