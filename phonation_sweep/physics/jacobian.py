@@ -39,7 +39,7 @@ from .flow import (FL_ETA, FL_H, FL_KPOIS, FL_LSUPRA, FL_NU, FL_RHO, FL_RSUPRA, 
                    FL_VISC, R_FA, R_G, R_OPEN, R_XFS, R_XMIN)
 from .geometry import GC_A1, GC_A2, GC_B1, GC_B2, GC_H0, GC_L, GC_L1, GC_XJ, basis, surface
 from .kernel import kernel
-from .model import CT_DEPTH, CT_ESTAR, CT_KH, CT_LAW, D_FH, D_SIZE, evaluate
+from .model import CT_DEPTH, CT_ESTAR, CT_KH, CT_LAW, D_FH, D_SIZE, evaluate, static_psub
 
 
 @kernel
@@ -366,7 +366,7 @@ def evaluate_jacobian(y, U0, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, dy, J):
     ``J`` by ``rate_jacobian``; returns what that returns (False: J not filled)."""
     evaluate(y, 0.0, U0, 0.0, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, dy)
     fl, x, a_rest, phi, Phi, c, M, B, K, ct, aw = m
-    return rate_jacobian(y, ps2 * U0 * U0 + ps1 * U0, fl, x, phi, Phi, c, M, B, K, ct, aw, res, Hbuf, dy,
+    return rate_jacobian(y, static_psub(ps2, ps1, U0), fl, x, phi, Phi, c, M, B, K, ct, aw, res, Hbuf, dy,
                          U0 * QF, 0.0, J)
 
 

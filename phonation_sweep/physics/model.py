@@ -148,6 +148,13 @@ def derivative(y, Qin, Qin_dot, P_static, phase, fl, x, a_rest, phi, Phi, c, M, 
         dy[5] = aw[AW_KCAV] * 2.0 * fl[FL_H] * (Qin - y[4])
 
 
+@kernel
+def static_psub(ps2, ps1, U0):
+    """Steady subglottal pressure of eq. (6) at the rest geometry [Pa] for the inlet velocity U0
+    [m/s]: ps2 U0^2 + ps1 U0 (``Model.static_psub_coef``; the flow inlet's pressure while closed)."""
+    return ps2 * U0 * U0 + ps1 * U0
+
+
 @kernel(by_address=True)
 def evaluate(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, dy):
     """``derivative`` at time t for the drive U0(t) = U0a + U0rate t, the model arrays packed as
@@ -161,7 +168,7 @@ def evaluate(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, dy):
     if aw[AW_INLET] == 2:
         derivative(y, 0.0, 0.0, U0, phase, fl, x, a_rest, phi, Phi, c, M, B, K, ct, aw, res, Hbuf, pbuf, dy)
     else:
-        derivative(y, U0 * QF, U0rate * QF, ps2 * U0 * U0 + ps1 * U0, phase,
+        derivative(y, U0 * QF, U0rate * QF, static_psub(ps2, ps1, U0), phase,
                    fl, x, a_rest, phi, Phi, c, M, B, K, ct, aw, res, Hbuf, pbuf, dy)
 
 
@@ -320,8 +327,7 @@ class Model:
 
     def static_pressure(self, U0: float) -> float:
         """Steady subglottal pressure of eq. (6) at the rest geometry [Pa] (used while closed)."""
-        c2, c1 = self.static_psub_coef
-        return c2 * U0 * U0 + c1 * U0
+        return static_psub.py_func(*self.static_psub_coef, U0)
 
     def rate(self, y, U0: float, U0_dot: float = 0.0, phase: int = -1) -> np.ndarray:
         """dy/dt for the state y (length ``n_state``) at the drive U0: the inlet velocity [m/s],
