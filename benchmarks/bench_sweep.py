@@ -19,8 +19,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from distributed import Client, LocalCluster
+from distributed import Client
 
+from phonation_sweep.sweeps.cluster import local_cluster
 from phonation_sweep.sweeps.study import parse_study
 from phonation_sweep.sweeps.sweep import evaluate_point, run_chunk, run_sweep
 
@@ -72,10 +73,11 @@ def _timed(fn, *args, client=None, **kw) -> tuple[float, float]:
 
 
 def _cluster(n_workers, study):
-    """A warmed LocalCluster of ``n_workers`` and its client; (cluster, client, start s, warm-up s)."""
+    """A warmed LocalCluster of ``n_workers`` and its client; (cluster, client, start s, warm-up s).
+    The sweep's own cluster (``sweeps.cluster.local_cluster``, what ``sweep --workers`` starts):
+    every listener on 127.0.0.1 on a free port, no dashboard (two clusters never ask for one port)."""
     t0 = time.perf_counter()
-    cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+    cluster = local_cluster(n_workers)
     client = Client(cluster)
     t_start = time.perf_counter() - t0
     workers = list(client.scheduler_info()["workers"])

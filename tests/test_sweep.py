@@ -74,10 +74,9 @@ def _reset_calls():
 @pytest.fixture(scope="module")
 def client():
     distributed = pytest.importorskip("distributed")
-    import logging
+    from phonation_sweep.sweeps.cluster import local_cluster
 
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=logging.ERROR)
+    cluster = local_cluster(2)     # the sweep's own: on 127.0.0.1, free ports, no dashboard
     c = distributed.Client(cluster)
     yield c
     c.close()

@@ -539,14 +539,14 @@ def test_a_stopped_worker_is_reported_while_the_sweep_waits(tmp_path, capsys):
     """SIGSTOP one of two local workers mid-sweep for 30 s (the other finishes the rest in about
     6 s, so the sweep then waits on the stopped one for well over the 10 s a stall needs): the
     progress says what it waits on; after SIGCONT the sweep finishes and equals the reference."""
-    import logging
     import threading
 
     import distributed
 
     out, study = tmp_path / "c.zarr", robust_study()
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
-                                  silence_logs=logging.ERROR) as cluster, distributed.Client(cluster) as client:
+    from phonation_sweep.sweeps.cluster import local_cluster
+
+    with local_cluster(2) as cluster, distributed.Client(cluster) as client:
         pid = list(client.run(os.getpid).values())[0]
 
         def stop_for_a_while():

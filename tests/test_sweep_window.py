@@ -100,6 +100,7 @@ def test_distributed_sweep_through_a_narrow_window_equals_serial(tmp_path, monke
     study = small_study()
     ref = run_sweep(study, tmp_path / "serial.zarr", serial=True, point_fn=cheap_point, progress=False)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None,
+                                  scheduler_kwargs={"dashboard": False, "dashboard_address": "127.0.0.1:0"},
                                   silence_logs=logging.ERROR) as cluster, distributed.Client(cluster) as client:
         out = run_sweep(study, tmp_path / "dist.zarr", client=client, point_fn=cheap_point, progress=False)
         assert not [k for k in client.futures if str(k).startswith("sweep-")]   # nothing left held
