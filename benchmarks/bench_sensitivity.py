@@ -18,12 +18,14 @@ import os
 import sys
 import time
 
-from phonation_sweep.physics.model import Model, _geometry, _structure
+from phonation_sweep.physics.model import Model
 from phonation_sweep.physics.perturbed import complete_static_psub, perturbed_model
 from phonation_sweep.physics.presets import get_preset
 from phonation_sweep.solvers.sensitivity import threshold_sensitivities
 from phonation_sweep.solvers.sensitivity_common import STENCILS, step_size
 from phonation_sweep.solvers.threshold import find_threshold
+
+from shared import clear_model_caches   # benchmarks/shared.py (the script's directory)
 
 INLETS = (("flow", 30), ("cavity", 5))
 
@@ -64,9 +66,9 @@ def _builds(model, names, difference):
 
 def _cold(fn):
     """fn() with the channel geometry and structure caches of ``Model.from_params`` emptied first, as
-    at a parameter point not met before (a study's next point, a first call)."""
-    _geometry.cache_clear()
-    _structure.cache_clear()
+    at a parameter point not met before (a study's next point, a first call): ``shared.clear_model_caches``,
+    as the former method's point of the other benchmarks (``shared.reference_threshold``) starts."""
+    clear_model_caches()
     fn()
 
 
