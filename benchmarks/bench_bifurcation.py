@@ -42,25 +42,22 @@ def fold_of(br):
     return folds[0]["value"] if folds else float("nan")
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--points", default="0,99", help="flat indices of the study points (default 0,99: "
-                    "the grid's corners)")
-    args = ap.parse_args()
+def measure(points=(0, 99)) -> dict:
+    """The figures :func:`main` prints, as a dict (``scripts/bifurcation_report.py speed`` writes them
+    into docs/bifurcation.md): ``baseline`` (CPU s of 1 s simulated), ``branches`` (per corrector:
+    orbits, CPU s, fold), ``points`` (per study point: its values, CPU s fast and careful, the careful
+    results and fast / careful - 1), the load average before and after."""
+    import os
+
+    load0 = os.getloadavg()[0]
     model = Model.from_params(get_preset("sidlof2005"))
     simulate(model, 2.8, 0.01)                      # warm-up (compilation)
     ds, base = cpu(lambda: simulate(model, 2.8, 1.0))
-    print(f"baseline: 1 s of simulated vibration at 2.8 m/s in {base:.2f} s CPU ({ds.attrs['n_impacts']} impacts)")
     th = find_threshold(model)
-    folds = {}
+    branches = []
     for name, qn in (("Newton (careful, the CLI's)", False), ("quasi-Newton", True)):
         br, c = cpu(lambda: bifurcation_branch(OrbitProblem(model), th, 0.3, 3.0, quasi_newton=qn))
-        n = len(br.orbits)
-        folds[qn] = fold_of(br)
-        print(f"branch, {name}: {n} orbits in {c:.1f} s CPU ({c / n * 1e3:.0f} ms per orbit), fold "
-              f"U0 = {folds[qn]:.6f} m/s; ratio branch / baseline {c / base:.1f}; target <= 60 s per 50 "
-              f"orbits: {'met' if c <= 60 * n / 50 else 'NOT met'}")
-    print(f"fold (corner) quasi-Newton / Newton - 1 = {folds[True] / folds[False] - 1:+.2e}")
+        branches.append({"name": name, "quasi_newton": qn, "orbits": len(br.orbits), "cpu": c, "fold": fold_of(br)})
 
     from phonation_sweep.sweeps.study import parse_study
     from phonation_sweep.sweeps.sweep import evaluate_point
@@ -68,24 +65,57 @@ def main():
     fast = parse_study(tomllib.loads(STUDY.read_text()), name="bench")
     careful = dataclasses.replace(fast, bifurcation=dataclasses.replace(fast.bifurcation, fast=False))
     simulate(Model.from_params(fast.params_at(fast.point(0))), 2.0, 0.01)    # warm-up of the cavity kernel
-    cpus = {True: [], False: []}
-    for i in (int(k) for k in args.points.split(",")):
-        r = {}
+    rows = []
+    for i in points:
+        r, c = {}, {}
         for is_fast, st in ((True, fast), (False, careful)):
-            r[is_fast], c = cpu(lambda: evaluate_point(st, st.point(i)))
-            cpus[is_fast].append(c)
+            r[is_fast], c[is_fast] = cpu(lambda: evaluate_point(st, st.point(i)))
         f, s = r[True], r[False]
-        print(f"  point {i} {fast.point(i)}: fast {cpus[True][-1]:.1f} s CPU, careful {cpus[False][-1]:.1f} s "
-              f"CPU (ratio {cpus[False][-1] / cpus[True][-1]:.2f}); U0_offset_fold {s['U0_offset_fold']:.6f} m/s, "
-              f"fast/careful - 1 = {f['U0_offset_fold'] / s['U0_offset_fold'] - 1:+.1e}; hysteresis_width "
-              f"{s['hysteresis_width']:.5f} m/s, {f['hysteresis_width'] / s['hysteresis_width'] - 1:+.1e}; "
-              f"amplitude_at {f['amplitude_at'] / s['amplitude_at'] - 1:+.1e}; {f['bifurcation_status']}")
-    per = sum(cpus[True]) / len(cpus[True])
-    per_c = sum(cpus[False]) / len(cpus[False])
-    print(f"[bifurcation] study ({STUDY.name}): {per:.1f} s CPU per point fast, {per_c:.1f} s careful "
-          f"(ratio {per_c / per:.2f}); a 10 x 10 grid on 2 workers would take about {100 * per / 2 / 60:.1f} "
-          f"min fast, {100 * per_c / 2 / 60:.1f} min careful (extrapolated from CPU per point, ignoring "
-          f"worker start-up; target <= 15 min: {'met' if 100 * per / 2 <= 900 else 'NOT met'})")
+        rows.append({"index": i, "values": dict(fast.point(i)), "cpu_fast": c[True], "cpu_careful": c[False],
+                     "careful": {k: s[k] for k in ("U0_offset_fold", "hysteresis_width", "amplitude_at")},
+                     "rel_diff": {k: f[k] / s[k] - 1 for k in ("U0_offset_fold", "hysteresis_width", "amplitude_at",
+                                                             "F0_at")},
+                     "status": f["bifurcation_status"]})
+    return {"baseline": base, "n_impacts": int(ds.attrs["n_impacts"]), "branches": branches, "points": rows,
+            "study": STUDY.name, "load_before": load0, "load_after": os.getloadavg()[0], "cores": os.cpu_count()}
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--points", default="0,99", help="flat indices of the study points (default 0,99: "
+                    "the grid's corners)")
+    args = ap.parse_args()
+    m = measure(tuple(int(k) for k in args.points.split(",")))
+    base = m["baseline"]
+    print(f"load average {m['load_before']:.2f} before, {m['load_after']:.2f} after ({m['cores']} cores)")
+    print(f"baseline: 1 s of simulated vibration at 2.8 m/s in {base:.2f} s CPU ({m['n_impacts']} impacts)")
+    for b in m["branches"]:
+        n, c = b["orbits"], b["cpu"]
+        print(f"branch, {b['name']}: {n} orbits in {c:.1f} s CPU ({c / n * 1e3:.0f} ms per orbit), fold "
+              f"U0 = {b['fold']:.6f} m/s; ratio branch / baseline {c / base:.1f}; target <= 60 s per 50 "
+              f"orbits: {'met' if c <= 60 * n / 50 else 'NOT met'}")
+    newton, qn = m["branches"]
+    print(f"fold (corner) quasi-Newton / Newton - 1 = {qn['fold'] / newton['fold'] - 1:+.2e}")
+    for p in m["points"]:
+        s, d = p["careful"], p["rel_diff"]
+        print(f"  point {p['index']} {p['values']}: fast {p['cpu_fast']:.1f} s CPU, careful {p['cpu_careful']:.1f} s "
+              f"CPU (ratio {p['cpu_careful'] / p['cpu_fast']:.2f}); U0_offset_fold {s['U0_offset_fold']:.6f} m/s, "
+              f"fast/careful - 1 = {d['U0_offset_fold']:+.1e}; hysteresis_width "
+              f"{s['hysteresis_width']:.5f} m/s, {d['hysteresis_width']:+.1e}; "
+              f"amplitude_at {d['amplitude_at']:+.1e}; {p['status']}")
+    per, per_c = study_minutes(m)
+    cf, cc = (sum(p[k] for p in m["points"]) / len(m["points"]) for k in ("cpu_fast", "cpu_careful"))
+    print(f"[bifurcation] study ({m['study']}): {cf:.1f} s CPU per point fast, {cc:.1f} s "
+          f"careful (ratio {cc / cf:.2f}); a 10 x 10 grid on 2 workers would take about {per:.1f} "
+          f"min fast, {per_c:.1f} min careful (extrapolated from CPU per point, ignoring "
+          f"worker start-up; target <= 15 min: {'met' if per <= 15 else 'NOT met'})")
+
+
+def study_minutes(m: dict) -> tuple[float, float]:
+    """(fast, careful) minutes of the 10 x 10 study on 2 workers, extrapolated from the mean CPU per
+    point of ``measure``'s points (worker start-up ignored)."""
+    n = len(m["points"])
+    return tuple(100 * sum(p[k] for p in m["points"]) / n / 2 / 60 for k in ("cpu_fast", "cpu_careful"))
 
 
 if __name__ == "__main__":

@@ -4,8 +4,12 @@ the normal form and a settled run, the smooth fold with its multiplier through +
 width and the ramp-rate dependence of the down-ramp offset).  Then the second, caveated example:
 the flow inlet of ``sidlof2005_fscale`` (corner at the closure gap, period doubling, ramps, the
 closure-gap dependence of the fold).  Prints Markdown.
-Run: .venv/bin/python scripts/bifurcation_report.py [cavity|flow] [--write]  (several minutes; --write
-rewrites the blocks bifurcation_cavity / bifurcation_flow of docs/bifurcation.md)."""
+Then ``speed``: the CPU time of a branch with each corrector and of two points of the hysteresis
+study fast and careful (``benchmarks/bench_bifurcation.py``), with the targets' verdicts; ``study``:
+the wall time of ``make hysteresis``'s 10 x 10 sweep on 2 workers.
+Run: .venv/bin/python scripts/bifurcation_report.py [cavity|flow|speed|study ...] [--write]  (several minutes
+each; without a name cavity and flow; --write rewrites the blocks bifurcation_cavity /
+bifurcation_flow / bifurcation_speed / bifurcation_study of docs/bifurcation.md)."""
 import sys
 import time
 from pathlib import Path
@@ -230,6 +234,83 @@ def flow():
               f"{tq.U0_crit - f:.4f} |")
 
 
+def speed():
+    """The ``bifurcation_speed`` block: ``benchmarks/bench_bifurcation.measure()`` (a branch with each
+    corrector, points 0 and 99 of the hysteresis study fast and careful) as a table and its verdicts."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from bench_bifurcation import measure, study_minutes
+
+    m = measure()
+    base = m["baseline"]
+    newton, qn = m["branches"]
+    lo, hi = sorted((m["load_before"], m["load_after"]))
+    print(f"CPU time (`time.process_time`) on {m['cores']} cores, load average {lo:.1f}-{hi:.1f} "
+          f"(`benchmarks/bench_bifurcation.py`, written by `scripts/bifurcation_report.py speed --write`); "
+          f"the baseline, 1 s of simulated vibration at 2.8 m/s in the same process, took {base:.2f} s CPU.\n")
+    print("| what | Newton (careful) | quasi-Newton / fast path | ratio |")
+    print("|---|---|---|---|")
+    print(f"| branch of `sidlof2005` (flow inlet), Hopf point to 3 m/s, both pieces | {newton['orbits']} orbits, "
+          f"{newton['cpu']:.1f} s CPU ({newton['cpu'] / base:.1f} x baseline) | {qn['orbits']} orbits, {qn['cpu']:.1f} s "
+          f"CPU ({qn['cpu'] / base:.1f} x baseline) | {newton['cpu'] / qn['cpu']:.2g} |")
+    for p in m["points"]:
+        v = p["values"]
+        print(f"| study point {p['index']} of `studies/{m['study']}` (gap {v['gap'] * 1e3:g} mm, V_sub "
+              f"{v['V_sub'] * 1e6:.3g} cm^3) | {p['cpu_careful']:.1f} s CPU | {p['cpu_fast']:.1f} s CPU | "
+              f"{p['cpu_careful'] / p['cpu_fast']:.2g} |")
+    verdict = {b["name"]: "met" if b["cpu"] <= 60 * b["orbits"] / 50 else "NOT met" for b in m["branches"]}
+    fast_min, careful_min = study_minutes(m)
+    worst = {k: max(abs(p["rel_diff"][k]) for p in m["points"]) for k in m["points"][0]["rel_diff"]}
+    print(f"\nThe issue's target for a branch, about 50 orbits in at most 60 s of one core: {verdict[newton['name']]} "
+          f"with Newton, {verdict[qn['name']]} with the quasi-Newton corrector.  The two correctors' corners (the "
+          f"flow inlet's fold) differ by {abs(qn['fold'] / newton['fold'] - 1):.1e} relative.  At the study points, "
+          f"fast / careful - 1 is at most {worst['U0_offset_fold']:.1e} in U0_offset_fold, "
+          f"{worst['hysteresis_width']:.1e} in the hysteresis width, {worst['amplitude_at']:.1e} in amplitude_at "
+          f"and {worst['F0_at']:.1e} in F0_at (status: {', '.join(sorted({p['status'] for p in m['points']}))}).  "
+          f"Extrapolated from their mean CPU per point, the 10 x 10 study on 2 workers takes about "
+          f"{fast_min:.1f} min fast and {careful_min:.1f} min careful, worker start-up left out (target <= 15 min: "
+          f"{'met' if fast_min <= 15 else 'NOT met'}).")
+
+
+def study():
+    """The ``bifurcation_study`` block: ``make hysteresis``'s sweep (studies/hysteresis_cavity.toml on 2
+    workers, the command line in a child process, into a temporary folder), its wall time and what
+    the cube holds."""
+    import os
+    import subprocess
+    import tempfile
+
+    import xarray as xr
+
+    from phonation_sweep.io.output import decode_cube
+
+    root = Path(__file__).resolve().parents[1]
+    toml = root / "studies" / "hysteresis_cavity.toml"
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "hysteresis_cavity.nc"
+        load0 = os.getloadavg()[0]
+        t0 = time.perf_counter()
+        r = subprocess.run([sys.executable, "-m", "phonation_sweep", "sweep", str(toml), "--out", str(out),
+                            "--workers", "2"], cwd=tmp, capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        load1 = os.getloadavg()[0]
+        if r.returncode != 0:
+            raise SystemExit(f"the sweep failed (exit {r.returncode}): {r.stderr[-2000:]}")
+        with xr.open_dataset(out) as ds:
+            d = decode_cube(ds.load())
+    status = d["bifurcation_status"].values.ravel().tolist()
+    n, ok = len(status), status.count("ok")
+    fold, width = d["U0_offset_fold"].values, d["hysteresis_width"].values
+    lo, hi = sorted((load0, load1))
+    print(f"`make hysteresis` (the sweep on 2 workers, worker start-up and compilation included; load average "
+          f"{lo:.1f}-{hi:.1f} on {os.cpu_count()} cores): **{wall:.0f} s of wall time for the {n} points ({ok} ok)**, "
+          f"against the target of 15 min ({'met' if wall <= 900 else 'NOT met'}); U0_offset_fold "
+          f"{np.nanmin(fold):.3g}-{np.nanmax(fold):.3g} m/s, hysteresis width {np.nanmin(width):.3g}-"
+          f"{np.nanmax(width):.3g} m/s.")
+
+
+SECTIONS = {"cavity": cavity, "flow": flow, "speed": speed, "study": study}
+
+
 def main(which=("cavity", "flow"), write=False):
     import io
     from contextlib import redirect_stdout
@@ -238,10 +319,10 @@ def main(which=("cavity", "flow"), write=False):
     for w in which:
         buf = io.StringIO()
         with redirect_stdout(buf):
-            {"cavity": cavity, "flow": flow}[w]()
+            SECTIONS[w]()
         blocks[f"bifurcation_{w}"] = buf.getvalue().strip() + "\n"
         print(f"<!-- scripts/bifurcation_report.py: {w} -->\n\n{blocks[f'bifurcation_{w}']}")
-    if write:   # the blocks <!-- begin:bifurcation_cavity/flow --> of docs/bifurcation.md
+    if write:   # the blocks <!-- begin:bifurcation_cavity/flow/speed/study --> of docs/bifurcation.md
         sys.path.insert(0, str(Path(__file__).resolve().parent))
         from airways_tables import write_blocks
         write_blocks(blocks)

@@ -1,4 +1,7 @@
-"""Measure the times the docs quote (first compile, `make run`) and write them with load and date.
+"""Measure the times of `make run` that docs/sweeps.md quotes (cold and warm cache) and write them with
+load and date.  The first commands' own compile times (cold and warm `threshold --json`, cold
+`simulate`) are docs/performance.md's ``performance`` block (``scripts/performance_report.py``), not
+measured here again.
 
     .venv/bin/python scripts/timings.py           # print the block
     .venv/bin/python scripts/timings.py --write   # also rewrite the `timings` block of docs/sweeps.md
@@ -39,9 +42,6 @@ def measure() -> dict:
                "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
         cube = str(Path(tmp) / "default.nc")
         steps = {
-            "threshold": ["threshold", "--preset", "sidlof2005"],
-            "simulate": ["simulate", "--preset", "sidlof2005", "--U0", "2.8", "--duration", "0.2",
-                         "--out", str(Path(tmp) / "sim.nc")],
             "sweep": ["sweep", "studies/default.toml", "--out", cube, "--workers", "2", "--force", "--quiet"],
             "maps": ["plot", "map", cube, "--var", "auto"],
         }
@@ -62,9 +62,7 @@ def _fmt(t: float) -> str:
 def block(m: dict) -> str:
     """The `timings` block: a table of the measured times, with date, cores and load."""
     t = m["times"]
-    rows = [("`phonation-sweep threshold` (the threshold kernels)", "threshold"),
-            ("`phonation-sweep simulate --U0 2.8 --duration 0.2` (the integrator's kernels)", "simulate"),
-            ("`make run`, its sweep: `sweep studies/default.toml --workers 2` (2700 points)", "sweep"),
+    rows = [("`make run`, its sweep: `sweep studies/default.toml --workers 2` (2700 points)", "sweep"),
             ("`make run`, its maps: `plot map results/default.nc --var auto`", "maps")]
     lines = [f"Measured by `scripts/timings.py` on {m['date']}, {m['cores']} cores, load average "
              f"{m['load'][0]:.1f} before and {m['load'][1]:.1f} after (a shared machine: under other load the "
@@ -75,7 +73,9 @@ def block(m: dict) -> str:
     run_cold = t[("sweep", "cold")] + t[("maps", "cold")]
     run_warm = t[("sweep", "warm")] + t[("maps", "warm")]
     lines += ["", f"`make run` as a whole (after the venv is installed): {_fmt(run_cold)} with an empty cache, "
-              f"{_fmt(run_warm)} warm.  The difference between the columns is mostly numba compiling."]
+              f"{_fmt(run_warm)} warm.  The difference between the columns is mostly numba compiling; what the "
+              "first `threshold` and `simulate` commands compile, and how long, is in docs/performance.md "
+              "(block `performance`, the cold and warm start-up rows)."]
     return "\n".join(lines)
 
 

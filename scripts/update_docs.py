@@ -519,8 +519,9 @@ def blocks_of_other_scripts() -> tuple[str, ...]:
 
     return (*airway_blocks,                             # scripts/airways_tables.py --write
             "bifurcation_cavity", "bifurcation_flow",    # scripts/bifurcation_report.py --write
+            "bifurcation_speed", "bifurcation_study",    # scripts/bifurcation_report.py speed|study --write
             *trust_blocks, *sensitivity_blocks,          # scripts/trust_tables.py, sensitivity_tables.py --write
-            "timings",                                   # scripts/timings.py --write (compiling and sweeping)
+            "timings",                                   # scripts/timings.py --write (make run, cold and warm)
             "large_store", "client_memory",              # benchmarks/bench_large_store.py, bench_client_memory.py --write
             *integrator_blocks,                          # scripts/integrator_table.py --write
             "performance", "search_cost",                # scripts/performance_report.py --write
