@@ -1,8 +1,9 @@
 """Where the CPU seconds of a run of ``simulate`` go, per inlet (the cases of bench_simulate.py):
 the compiled integrator against the Python around it (checks, concatenation, the Dataset), the
 right-hand side's share (at most: rate evaluations x the CPU of one evaluation at the run's own
-open-glottis states, timed in one compiled loop; a closed glottis's costs less), the steps (accepted, rejected, Rosenbrock-W) and the evaluations per
-step.  CPU time of this process, best of 3; the load is printed.
+open-glottis states, timed in one compiled loop; a closed glottis's costs less), the steps (accepted,
+rejected, Rosenbrock-W), the evaluations per step and what they are for (the steps' stages, the
+Rosenbrock-W steps' Jacobians, the output samples' diagnostics).  CPU time of this process, best of 3; the load is printed.
 Usage: python benchmarks/profile_simulate.py [duration_s] [inlet ...]"""
 import os
 import sys
@@ -31,12 +32,14 @@ def main():
     T = float(sys.argv[1]) if len(sys.argv) > 1 else 1.0
     only = set(sys.argv[2:])
     kernel_cpu = [0.0]
+    counts = np.zeros(sim.N_STATS, dtype=np.int64)
     integrate = sim.integrate_adaptive
 
     def timed(*a):
         c0 = time.process_time()
         r = integrate(*a)
         kernel_cpu[0] += time.process_time() - c0
+        counts[:] += r[15]
         return r
 
     sim.integrate_adaptive = timed
@@ -51,12 +54,13 @@ def main():
         best = None
         for _ in range(3):
             kernel_cpu[0] = 0.0
+            counts[:] = 0
             c0 = time.process_time()
             ds = sim.simulate(m, U0, T, **kw)
             total = time.process_time() - c0
             if best is None or total < best[0]:
-                best = (total, kernel_cpu[0], ds)
-        total, kern, ds = best
+                best = (total, kernel_cpu[0], ds, counts.copy())
+        total, kern, ds, cnt = best
         Y = _states(m, ds)
         out = np.empty_like(Y)
         c2, c1 = m.static_psub_coef
@@ -73,8 +77,9 @@ def main():
         print(f"{name:9s}: {T / total:.2f} simulated s per CPU s; CPU {total:.3f} s = integrator {kern:.3f} s + Python "
               f"{total - kern:.3f} s; {n_ev} rate evaluations x {t_eval * 1e6:.2f} us (open glottis) = "
               f"{n_ev * t_eval:.3f} s (at most {100 * n_ev * t_eval / total:.0f} % of the CPU: closed, it costs less); steps: {n_acc} explicit, "
-              f"{n_w} Rosenbrock-W, {n_rej} rejected; {n_ev / max(1, n_acc + n_w):.1f} evaluations per accepted step",
-              flush=True)
+              f"{n_w} Rosenbrock-W, {n_rej} rejected; {n_ev / max(1, n_acc + n_w):.1f} evaluations per accepted step; of the evaluations "
+              f"{cnt[3] - cnt[4] - cnt[5]} by the steps' stages, {cnt[4]} by Rosenbrock-W Jacobians, {cnt[5]} by "
+              f"the samples' diagnostics", flush=True)
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
 
 

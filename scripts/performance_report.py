@@ -9,7 +9,9 @@ Runs, each in its own process so that nothing is warm that should not be:
 * ``benchmarks/bench_sweep.py --points P``: a P-point threshold map serial, on 1 and on 2 worker
   processes, and today's per-point method on a smaller map;
 * ``phonation-sweep threshold --json`` cold (an empty ``NUMBA_CACHE_DIR``) and warm (CPU s), and
-  ``simulate --U0 2.8 --duration 0.01`` cold on an empty cache of its own.
+  ``simulate --U0 2.8 --duration 0.01`` cold on an empty cache of its own;
+* ``benchmarks/bench_simulate.py 1.0 --no-numpy``: simulated s per CPU s of 1 s runs at 2.8 m/s on
+  each inlet, the error-controlled integrator beside the fixed RK4 step (today's) in the same process.
 and ``scripts/search_statistics.py`` (block ``search_cost``: the search's eigen-solves per point, the
 benchmark map's median U0_crit, the cost outside the search, a chunk's store write; several minutes).
 Prints the blocks; ``--write`` puts them into docs/performance.md.  Takes several minutes (the cold
@@ -83,7 +85,21 @@ def verdict(rows) -> str:
     return f"Goals not met: {say(not_met)}.  Goals met: {say(met)}."
 
 
-def render(th: dict, sw: dict, st: dict, loads: list[float]) -> str:
+def simulate_rows(sim: dict) -> list[tuple]:
+    """The nonlinear integrator's rows (``benchmarks/bench_simulate.py --json``): per inlet, simulated s
+    per CPU s of the default against the fixed RK4 step run in the same process, goal and flag, with
+    the load average around that inlet's runs."""
+    rows = []
+    for r in sim["inlets"]:
+        lo, hi = min(r["load"]), max(r["load"])
+        rows.append((f"{r['inlet']} inlet at 2.8 m/s ({r['duration']:g} s runs, load {lo:.1f}-{hi:.1f}): simulated s "
+                     f"per CPU s", f"{r['rate_fixed']:.2f} (fixed RK4, same process)",
+                     f"{r['rate_now']:.2f} ({r['ratio']:.1f}x; {r['n_eval'] / r['duration']:.3g} rate evaluations "
+                     f"per simulated s)", f">= {r['goal']:g}", _met(r["rate_now"] >= r["goal"])))
+    return rows
+
+
+def render(th: dict, sw: dict, st: dict, loads: list[float], sim: dict | None = None) -> str:
     g, d = th["grid"], th.get("default_study")
     t = sw["today"]
     rows = [
@@ -114,6 +130,7 @@ def render(th: dict, sw: dict, st: dict, loads: list[float]) -> str:
                   f"{d['max_rel_diff_U0_crit']:.1e}", "<= 5e-4", _met(d["max_rel_diff_U0_crit"] <= 5e-4)),
                  ("kind agreeing, studies/default.toml", "", f"{100 * d['kind_agreement']:.2f} %", ">= 99.5 %",
                   _met(d["kind_agreement"] >= 0.995))]
+    rows += simulate_rows(sim) if sim else []
     lines = ["| what | today | now | goal | |", "|---|---|---|---|---|"]
     lines += [f"| {a} | {b} | {c} | {e} | {f} |" for a, b, c, e, f in rows]
     lines += ["", verdict(rows)]
@@ -164,7 +181,9 @@ def main(argv=None) -> int:
     loads.append(os.getloadavg()[0])
     st = startup()
     loads.append(os.getloadavg()[0])
-    text = render(th, sw, st, loads)
+    sim = _run_json(["benchmarks/bench_simulate.py", "1.0", "--no-numpy"])
+    loads.append(os.getloadavg()[0])
+    text = render(th, sw, st, loads, sim)
     print(text + "\n\n" + cost)
     if args.write:
         from airways_tables import write_blocks

@@ -33,6 +33,19 @@ def test_performance_verdict_follows_the_numbers():
     assert "16-point threshold map" in verdict.split("Goals met:")[1]
 
 
+def test_nonlinear_rows_flag_each_inlet_against_its_goal():
+    def inlet(name, goal, now):
+        return {"inlet": name, "duration": 1.0, "goal": goal, "rtol": 3e-6, "rate_fixed": 1.2, "rate_now": now,
+                "ratio": now / 1.2, "n_accepted": 10, "n_rejected": 1, "n_stiff": 0, "n_eval": 50000,
+                "samples": 50001, "load": [1.5, 0.5]}
+    sim = {"inlets": [inlet("flow", 5.0, 5.1), inlet("cavity", 4.0, 3.9)], "cores": 2}
+    text = performance_report.render(*_inputs(ms_now=0.4, wall_two=12.0, cold=9.0), sim)
+    row = next(line for line in text.splitlines() if line.startswith("| cavity inlet"))
+    assert "load 0.5-1.5" in row and "3.90" in row and "1.20 (fixed RK4" in row
+    not_met, met = next(line for line in text.splitlines() if line.startswith("Goals not met")).split("Goals met:")
+    assert "cavity inlet" in not_met and "flow inlet" in met
+
+
 def test_search_cost_block_is_made_of_the_counts():
     def row(kind, eig, ref, growth, u):
         return {"fast": {"kind": kind, "U0_crit": u, "eig": eig, "growth": growth,

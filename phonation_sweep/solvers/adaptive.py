@@ -14,17 +14,21 @@ at a quarter, a half, three quarters and the end of an accepted step is tested f
 ``event_tol``; the step ends there, at the dense-output state, and the phase switches.  Output
 samples are on the grid t = k ds (ds = dt x output_every) from the dense output; their
 diagnostics (loads, flows, pressures) from one rate evaluation each, or, in a step without an
-event, from a cubic through exact diagnostics: out of contact and after two steps of the same
-smooth stretch (no event and no Rosenbrock-W step since), through those at the starts of the two
-steps before and at the ends of this one, all of them evaluations the steps made anyway (no
-further evaluation); else, with more than ``INTERP_MIN`` samples, through those at theta = 0, 1/3,
-2/3 and 1 of the step (two evaluations).  The phase and the contact state do not change within a
+event, from a cubic through exact diagnostics: after two steps of the same smooth stretch (no
+event and no Rosenbrock-W step since; the gap, or in contact the penetration, changing by at most
+``HIST_GAP`` of itself), through those at the starts of the two steps before and at the ends of
+this one, all of them evaluations the steps made anyway (no further evaluation); else, with more
+than ``INTERP_MIN`` samples, through those at theta = 0, 1/3, 2/3 and 1 of the step (two
+evaluations); in a step that ends at an event, with more than ``INTERP_EVENT`` samples, through
+those at theta = 0 and 1/3, 2/3 and 1 of the part up to the event (three evaluations).  The phase and the contact state do not change within a
 stretch, so the diagnostics are smooth there; the gap, x_min and Q_in are set from the dense state.
 
 Airway inlets near closure: where ``tau_fraction`` tau (tau, the relaxation time of Q_in, at the
 step's start) is below the proposed step, the Rosenbrock-W step of ``stiff_step`` is taken, the
 gap advancing by at most ``GAP_GAIN`` x ``gap_fraction`` of itself, with its Jacobian where the
-step is stiffest (the predicted end of a closing step) in the stiff columns only (V' and Q_in).
+step is stiffest (the predicted end of a closing step), of rank one: the column of Q_in by one
+forward difference, those of V' from it (the rate feels V' stiffly only through the flow through
+the throat, Q_in + Phi(x_min) . V').
 Within that bound, and ending at the next sample time at the latest, its size is error-controlled
 too: its embedded second-order solution estimates the error of the fold's state (V, V'), accepted
 within ``W_RTOL`` x rtol (the inlet flow's fast relaxation after an opening, damped by the
@@ -37,7 +41,7 @@ import math
 import numpy as np
 
 from ..physics.kernel import kernel
-from ..physics.geometry import GC_L1, throat
+from ..physics.geometry import GC_L1, basis_integral, throat
 from ..physics.model import D_TAU, evaluate
 from .embedded_rk import ORDER_LOW, dense, dp_step
 from .events import apply_events, events, locate_event
@@ -46,7 +50,9 @@ from .stiff_step import ORDER_EMBEDDED, _power, copy_into, prepare, w_error, w_s
 
 #: smallest step [s]: below it a run stops as blown up (the error estimate cannot be met)
 H_MIN = 1e-14
-#: a Rosenbrock-W step (about n_state + 4 rate evaluations) is taken where it is longer than W_GAIN
+#: the counts of ``integrate_adaptive`` (its ``stats``)
+N_STATS = 6
+#: a Rosenbrock-W step (about 5 or 6 rate evaluations) is taken where it is longer than W_GAIN
 #: x tau_fraction x tau: the explicit pair takes 6 evaluations per step of at most about 3 tau (its
 #: stability limit on the negative real axis), and its error control finds that limit by itself
 W_GAIN = 1.0
@@ -63,14 +69,20 @@ ABS_FRACTION = 1e-3
 #: a step with more samples than this takes their diagnostics from a cubic through exact ones at
 #: theta = 0, 1/3, 2/3 and 1 of the step (two rate evaluations, those at its ends are the step's own)
 INTERP_MIN = 2
+#: ... and a step that ends at an event, with more than this many (three evaluations: at a third and
+#: two thirds of the step up to the event and at the event, in the step's phase)
+INTERP_EVENT = 3
 #: the cubic through the diagnostics at earlier step starts is used where the gap changes by at
 #: most this fraction of itself over its nodes (flow inlet at 2.8 m/s, 0.1 s: P_sub, about 1/g^2
 #: near closure, was off by more than 1e-4 of its range at 89 of 5001 samples without this bound,
 #: at 5 with it; tests/test_integrator_accuracy.py)
 HIST_GAP = 0.3
-#: the Jacobian columns of a Rosenbrock-W step: V1', V2' and Q_in (the flow through the throat,
-#: Q_in + Phi . V', relaxes with tau; positions and P_sub are not stiff)
-J_COL0, J_COL1 = 2, 5
+#: the Jacobian of a Rosenbrock-W step: the column of Q_in (index J_COLQ) by a forward difference,
+#: those of V1', V2' its multiples Phi(x_min) (the flow through the throat, Q_in + Phi(x_min) . V',
+#: relaxes with tau; positions and P_sub are not stiff); the rest of the rate's dependence on V' (the
+#: damping, the flow away from the throat) is left out, which a W-method allows (differencing the
+#: V' columns too cost 2 more evaluations per step: 1.25e5 -> 1.13e5 per simulated second, cavity)
+J_COLQ = 4
 #: the step memory (``step_memory``): index 0 the next trial step, index ev (an event mask, < 32)
 #: the first explicit step after the last such event, H_AFTER_W after the last Rosenbrock-W step,
 #: H_STIFF the next trial Rosenbrock-W step
@@ -185,7 +197,7 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
     Returns (ts, ys, ws, phases, n_out, ev_t, ev_kind, n_ev, y, w, phase, status, k, dg, h, stats):
     as ``simulate.integrate`` but ``k``, the index of the next sample, ``h`` the next trial step
     and ``stats`` = (accepted explicit steps, rejected steps of both kinds, accepted Rosenbrock-W
-    steps, rate evaluations).
+    steps, rate evaluations, those of them for the Jacobians, those for the samples' diagnostics).
     """
     ns = y0.shape[0]
     c = m[5]
@@ -197,7 +209,7 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
     dw, dwtry, wnew = np.empty(2), np.empty(2), np.empty(2)
     J, W, piv, KS = work_arrays(ns)
     yp, fp, pp = np.empty(ns), np.empty(ns), np.empty(2)     # the state, rate, powers where J is taken
-    stats = np.zeros(4, dtype=np.int64)
+    stats = np.zeros(N_STATS, dtype=np.int64)
     # diagnostics at theta = 0, 1/3, 2/3, 1 of an explicit step
     d0, d3 = np.empty(14), np.empty(14)
     # the cubic's nodes and values; the exact diagnostics at the last two step starts of the smooth
@@ -271,10 +283,16 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
                     yp[1] += hh * y[3]
                     tj = t + hh
                     stats[3] += 1
-                # only the stiff columns: the rates V' and the inlet flow Q_in
+                    stats[4] += 1
+                # rank one: the column of the inlet flow Q_in, and those of V' from it
                 prepare(yp, tj, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, fp, J, tmp, fi, pp,
-                        not closing, J_COL0, J_COL1)
-                stats[3] += min(J_COL1, ns) - J_COL0
+                        not closing, J_COLQ, J_COLQ + 1)
+                stats[3] += 1
+                stats[4] += 1
+                Pm1, Pm2 = basis_integral(throat(yp[0], yp[1], c)[1], c)
+                for r in range(ns):
+                    J[r, 2] = Pm1 * J[r, J_COLQ]
+                    J[r, 3] = Pm2 * J[r, J_COLQ]
                 j_ready = True
             w_step(y, t, hh, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, K[0], J, PW[0], W, piv, KS,
                    tmp, fi, ynew, dw)
@@ -381,13 +399,15 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
             n_in = 0
             while (k + n_in) * ds <= t_new + tiny and n_out + n_in < max_out:
                 n_in += 1
-            # (not in contact: the peak stress; nor where the gap changes by more than HIST_GAP of
-            # itself over the nodes: the loads grow like 1/g^2 towards closure)
-            use_hist = (ev == 0 and n_hist == 2 and d0[8] == 0.0
-                        and abs((x_old - L1) * y[2] + y[3]) * (t + hh - th_hist[0]) <= HIST_GAP * g_old)
-            if ev == 0 and (use_hist or n_in > INTERP_MIN):
+            # (not where the gap, or in contact the penetration -g, changes by more than HIST_GAP of
+            # itself over the nodes: the loads grow like 1/g^2 towards closure, the contact stress
+            # like (-g)^3/2 from its onset)
+            use_hist = (ev == 0 and n_hist == 2
+                        and abs((x_old - L1) * y[2] + y[3]) * (t + hh - th_hist[0]) <= HIST_GAP * abs(g_old))
+            if use_hist or n_in > (INTERP_MIN if ev == 0 else INTERP_EVENT):
                 # their diagnostics: a cubic through exact ones, at the ends of this step and the two
                 # before it in the same smooth stretch (no evaluation), else at theta = 0, 1/3, 2/3, 1
+                # of the step (up to the event, hi: there in the step's phase, one more evaluation)
                 if use_hist:
                     tn[0], tn[1], tn[2], tn[3] = th_hist[0], th_hist[1], t, t + hh
                     copy_into(dn[0], d_hist[0])
@@ -395,19 +415,25 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
                     copy_into(dn[2], d0)
                     copy_into(dn[3], d3)
                 else:
+                    if ev != 0:
+                        evaluate(ynew, t_new, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, dy)
+                        _diag_row(res, dy, ynew, t_new, U0a, U0rate, QF, d3)
+                        stats[3] += 1
+                        stats[5] += 1
                     for q in range(2):
-                        th = (q + 1) / 3.0
+                        th = (q + 1) / 3.0 * hi
                         dense(th, hh, y, w, K, PW, ytry, dwtry)
                         evaluate(ytry, t + th * hh, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, dy)
                         _diag_row(res, dy, ytry, t + th * hh, U0a, U0rate, QF, dn[q + 1])
                         tn[q + 1] = t + th * hh
                     stats[3] += 2
-                    tn[0], tn[3] = t, t + hh
+                    stats[5] += 2
+                    tn[0], tn[3] = t, t + hi * hh
                     copy_into(dn[0], d0)
                     copy_into(dn[3], d3)
                 for _ in range(n_in):
                     tk = _grid_time(k, ds, t_final, tiny)
-                    th = (tk - t) / hh
+                    th = min((tk - t) / hh, hi)
                     dense(th, hh, y, w, K, PW, ytry, dwtry)
                     ts[n_out] = tk
                     copy_into(ys[n_out], ytry)
@@ -427,6 +453,7 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
                 _store(n_out, tk, ytry, dwtry, phase, U0a, U0rate, QF, ps2, ps1, m, res, Hbuf, pbuf, dy, ts, ys,
                        ws, phases, dg)
                 stats[3] += 1
+                stats[5] += 1
                 n_out += 1
                 k += 1
             if ev == 0:
@@ -463,6 +490,7 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
                 _store(n_out, _grid_time(k, ds, t_final, tiny), y, w, phase, U0a, U0rate, QF, ps2, ps1, m, res,
                        Hbuf, pbuf, dy, ts, ys, ws, phases, dg)
                 stats[3] += 1
+                stats[5] += 1
                 n_out += 1
                 k += 1
         bad = abs(y[0]) > V1_max or abs(y[1]) > V2_max

@@ -50,7 +50,7 @@ from ..io.progress import WarmRate
 from ..physics.params import ModelParams, ParameterError, check_range
 from .rk4_step import _rk4
 from .sample_diagnostics import _diag_row, diagnostics, output_buffers  # noqa: F401 (diagnostics: re-exported)
-from .adaptive import error_scales, integrate_adaptive, step_memory
+from .adaptive import N_STATS, error_scales, integrate_adaptive, step_memory
 from .events import EV_CLOSE, EV_IMPACT, EV_OPEN, EV_RELEASE, apply_events, locate_event  # noqa: F401 (re-exported)
 from .events import events as _events
 from .stiff_step import _power, copy_into, prepare, w_step, work_arrays
@@ -352,7 +352,7 @@ def simulate(params: ModelParams | Model, U0: float | None, duration: float, *, 
     status = 0
     num = p.numerics
     # error control (rtol > 0): the step memory (next trial step [s]...) and the counts of integrate_adaptive
-    hmem, stats, scale = step_memory(dt), np.zeros(4, dtype=np.int64), error_scales(model)
+    hmem, stats, scale = step_memory(dt), np.zeros(N_STATS, dtype=np.int64), error_scales(model)
     wall0 = _time.perf_counter()
     prog = _Progress(duration, wall0) if progress else None
     while t < duration and status == 0:

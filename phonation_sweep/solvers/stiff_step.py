@@ -75,7 +75,8 @@ def prepare(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, y
     """The rate f0 = f(y), the powers p0 (aero, damping) at y and the forward-difference Jacobian J
     in its columns j0 <= j < j1, the other columns zero (with ``f0_ready`` f0 and p0 are given: the
     caller's evaluation at y, not repeated).  A W-method keeps its order with any J, so the columns
-    of the non-stiff components may be left out (``adaptive`` differences only V' and Q_in)."""
+    of the non-stiff components may be left out (``adaptive`` differences only Q_in and takes the
+    columns of V' from it)."""
     n = y.shape[0]
     if not f0_ready:
         evaluate(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0)
