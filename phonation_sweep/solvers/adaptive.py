@@ -16,7 +16,8 @@ samples are on the grid t = k ds (ds = dt x output_every) from the dense output;
 diagnostics (loads, flows, pressures) from one rate evaluation each, or, in a step without an
 event, from a cubic through exact diagnostics: after two steps of the same smooth stretch (no
 event and no Rosenbrock-W step since; the gap, or in contact the penetration, changing by at most
-``HIST_GAP`` of itself), through those at the starts of the two steps before and at the ends of
+``HIST_GAP`` of itself, or the quadratic through the first three nodes extrapolated to the fourth
+within ``HIST_TOL``), through those at the starts of the two steps before and at the ends of
 this one, all of them evaluations the steps made anyway (no further evaluation); else, with more
 than ``INTERP_MIN`` samples, through those at theta = 0, 1/3, 2/3 and 1 of the step (two
 evaluations); in a step that ends at an event, with more than ``INTERP_EVENT`` samples, through
@@ -45,7 +46,7 @@ from ..physics.geometry import GC_L1, basis_integral, throat
 from ..physics.model import D_TAU, evaluate
 from .embedded_rk import ORDER_LOW, dense, dp_step
 from .events import apply_events, events, locate_event
-from .sample_diagnostics import _diag_row, output_buffers
+from .sample_diagnostics import _diag_row, _lagrange4, dense_diagnostics, extrapolation_agrees, output_buffers
 from .stiff_step import ORDER_EMBEDDED, _power, copy_into, prepare, w_error, w_step, work_arrays
 
 #: smallest step [s]: below it a run stops as blown up (the error estimate cannot be met)
@@ -77,6 +78,12 @@ INTERP_EVENT = 3
 #: near closure, was off by more than 1e-4 of its range at 89 of 5001 samples without this bound,
 #: at 5 with it; tests/test_integrator_accuracy.py)
 HIST_GAP = 0.3
+#: ... or where the quadratic through the diagnostics at the three step starts, extrapolated to the
+#: step's end, agrees with the exact ones there within this fraction of each column's size at the
+#: four nodes: an error estimate at no cost, since with equal steps h the quadratic's extrapolation
+#: error is h^3 |f'''| and the cubic's within the last interval at most 0.04 h^4 |f''''|, i.e. below
+#: 0.04 h / l of it (l the length over which f''' changes; well under 1 where the cubic is fit at all)
+HIST_TOL = 1e-2
 #: the Jacobian of a Rosenbrock-W step: the column of Q_in (index J_COLQ) by a forward difference,
 #: those of V1', V2' its multiples Phi(x_min) (the flow through the throat, Q_in + Phi(x_min) . V',
 #: relaxes with tau; positions and P_sub are not stiff); the rest of the rate's dependence on V' (the
@@ -123,20 +130,6 @@ def _norm(err, y, ynew, scale, rtol, n):
         acc += (err[i] / sc) ** 2
     e = math.sqrt(acc / n)
     return e if np.isfinite(e) else np.inf
-
-
-@kernel
-def _lagrange4(tk, tn, dn, out):
-    """The cubic through (tn[j], dn[j]) for j = 0..3 at time tk, into ``out`` (one row per node)."""
-    for r in range(out.shape[0]):
-        out[r] = 0.0
-    for j in range(4):
-        lj = 1.0
-        for i in range(4):
-            if i != j:
-                lj *= (tk - tn[i]) / (tn[j] - tn[i])
-        for r in range(out.shape[0]):
-            out[r] += lj * dn[j, r]
 
 
 @kernel
@@ -402,8 +395,9 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
             # (not where the gap, or in contact the penetration -g, changes by more than HIST_GAP of
             # itself over the nodes: the loads grow like 1/g^2 towards closure, the contact stress
             # like (-g)^3/2 from its onset)
-            use_hist = (ev == 0 and n_hist == 2
-                        and abs((x_old - L1) * y[2] + y[3]) * (t + hh - th_hist[0]) <= HIST_GAP * abs(g_old))
+            use_hist = ev == 0 and n_hist == 2 and (
+                abs((x_old - L1) * y[2] + y[3]) * (t + hh - th_hist[0]) <= HIST_GAP * abs(g_old)
+                or extrapolation_agrees(th_hist[0], th_hist[1], t, d_hist[0], d_hist[1], d0, t + hh, d3, HIST_TOL))
             if use_hist or n_in > (INTERP_MIN if ev == 0 else INTERP_EVENT):
                 # their diagnostics: a cubic through exact ones, at the ends of this step and the two
                 # before it in the same smooth stretch (no evaluation), else at theta = 0, 1/3, 2/3, 1
@@ -422,9 +416,8 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
                         stats[5] += 1
                     for q in range(2):
                         th = (q + 1) / 3.0 * hi
-                        dense(th, hh, y, w, K, PW, ytry, dwtry)
-                        evaluate(ytry, t + th * hh, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, dy)
-                        _diag_row(res, dy, ytry, t + th * hh, U0a, U0rate, QF, dn[q + 1])
+                        dense_diagnostics(th, hh, t, y, w, K, PW, U0a, U0rate, QF, ps2, ps1, phase, m, res,
+                                          Hbuf, pbuf, dy, ytry, dwtry, dn[q + 1])
                         tn[q + 1] = t + th * hh
                     stats[3] += 2
                     stats[5] += 2

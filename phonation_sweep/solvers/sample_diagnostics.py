@@ -1,7 +1,9 @@
 """Per-sample diagnostics of a run: gap, flows, pressures and loads from one rate evaluation.
 
 ``simulate.integrate`` takes them from the first stage of the step that starts at a stored
-sample; :func:`diagnostics` evaluates them afresh for given samples (the same numbers).
+sample; :func:`diagnostics` evaluates them afresh for given samples (the same numbers).  The
+error-controlled integrator interpolates them between exact ones (:func:`_lagrange4`), where
+:func:`extrapolation_agrees` finds them smooth enough.
 """
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ import numpy as np
 from ..physics.kernel import kernel
 from ..physics.flow import R_G, R_OPEN, R_PSUB0, R_PSUBA, R_QFS, R_QMIN, R_XFS, R_XMIN
 from ..physics.model import D_FH, D_PFS, D_PSUB, D_QDOT, D_SIZE, D_STRESS, aero_generalized_force, evaluate
+from .embedded_rk import dense
 
 
 @kernel
@@ -37,6 +40,45 @@ def _diag_row(res, dy, y, t, U0a, U0rate, QF, out):
     out[11] = res[R_QFS] if is_open else 0.0
     out[12] = res[D_PFS]
     out[13] = res[D_QDOT] if is_open else 0.0
+
+
+@kernel
+def _lagrange4(tk, tn, dn, out):
+    """The cubic through (tn[j], dn[j]) for j = 0..3 at time tk, into ``out`` (one row per node)."""
+    for r in range(out.shape[0]):
+        out[r] = 0.0
+    for j in range(4):
+        lj = 1.0
+        for i in range(4):
+            if i != j:
+                lj *= (tk - tn[i]) / (tn[j] - tn[i])
+        for r in range(out.shape[0]):
+            out[r] += lj * dn[j, r]
+
+
+@kernel
+def extrapolation_agrees(t0, t1, t2, d0, d1, d2, te, de, tol):
+    """Whether the quadratic through the diagnostics rows (t0, d0), (t1, d1), (t2, d2), extrapolated
+    to te, is within ``tol`` x max |d| over the four rows of ``de`` in every column from 2 on (the
+    gap and x_min are exact from the state anyway)."""
+    l0 = (te - t1) * (te - t2) / ((t0 - t1) * (t0 - t2))
+    l1 = (te - t0) * (te - t2) / ((t1 - t0) * (t1 - t2))
+    l2 = (te - t0) * (te - t1) / ((t2 - t0) * (t2 - t1))
+    for r in range(2, de.shape[0]):
+        size = max(max(abs(d0[r]), abs(d1[r])), max(abs(d2[r]), abs(de[r])))
+        if not abs(l0 * d0[r] + l1 * d1[r] + l2 * d2[r] - de[r]) <= tol * size:
+            return False
+    return True
+
+
+@kernel
+def dense_diagnostics(theta, h, t, y, w, K, PW, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, dy, ytry,
+                      wtry, out):
+    """The diagnostics row ``out`` at t + theta h within the last Dormand-Prince step from (t, y)
+    (its dense output ``ytry``, ``wtry``; one rate evaluation)."""
+    dense(theta, h, y, w, K, PW, ytry, wtry)
+    evaluate(ytry, t + theta * h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, dy)
+    _diag_row(res, dy, ytry, t + theta * h, U0a, U0rate, QF, out)
 
 
 @kernel
