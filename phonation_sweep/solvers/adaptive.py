@@ -29,7 +29,8 @@ step's start) is below the proposed step, the Rosenbrock-W step of ``stiff_step`
 gap advancing by at most ``GAP_GAIN`` x ``gap_fraction`` of itself, with its Jacobian where the
 step is stiffest (the predicted end of a closing step), of rank one: the column of Q_in by one
 forward difference, those of V' from it (the rate feels V' stiffly only through the flow through
-the throat, Q_in + Phi(x_min) . V').
+the throat, Q_in + Phi(x_min) . V'), rescaled by the ratio of relaxation times for up to
+``J_KEEP`` further steps of the same closing or opening.
 Within that bound, and ending at the next sample time at the latest, its size is error-controlled
 too: its embedded second-order solution estimates the error of the fold's state (V, V'), accepted
 within ``W_RTOL`` x rtol (the inlet flow's fast relaxation after an opening, damped by the
@@ -53,7 +54,7 @@ from .stiff_step import ORDER_EMBEDDED, _power, copy_into, prepare, w_error, w_s
 H_MIN = 1e-14
 #: the counts of ``integrate_adaptive`` (its ``stats``)
 N_STATS = 6
-#: a Rosenbrock-W step (about 5 or 6 rate evaluations) is taken where it is longer than W_GAIN
+#: a Rosenbrock-W step (4 to 6 rate evaluations) is taken where it is longer than W_GAIN
 #: x tau_fraction x tau: the explicit pair takes 6 evaluations per step of at most about 3 tau (its
 #: stability limit on the negative real axis), and its error control finds that limit by itself
 W_GAIN = 1.0
@@ -90,6 +91,11 @@ HIST_TOL = 1e-2
 #: damping, the flow away from the throat) is left out, which a W-method allows (differencing the
 #: V' columns too cost 2 more evaluations per step: 1.25e5 -> 1.13e5 per simulated second, cavity)
 J_COLQ = 4
+#: a differenced J serves up to this many further Rosenbrock-W steps of the same run (closing or
+#: opening, no event, no explicit step between), rescaled by the ratio of the relaxation times
+#: tau, whose inverse is the stiff eigenvalue (tau at the step's start, known from its first
+#: stage; at a closing step's end extrapolated as tau g^2, which the stiffness outgrows nowhere)
+J_KEEP = 3
 #: the step memory (``step_memory``): index 0 the next trial step, index ev (an event mask, < 32)
 #: the first explicit step after the last such event, H_AFTER_W after the last Rosenbrock-W step,
 #: H_STIFF the next trial Rosenbrock-W step
@@ -230,6 +236,9 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
     en_acc = 1.0
     rejected = False
     j_ready = False    # J of a rejected Rosenbrock-W step, kept for the shorter one from the same state
+    n_keep = 0         # the steps that may still rescale the last differenced J (closing_j, at tau_j)
+    closing_j = False
+    tau_j = 1.0
     rejected_w = False
     hw_acc = 0.0       # the last accepted Rosenbrock-W step of this run of them and its error norm
     enw_acc = 1.0
@@ -275,17 +284,32 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
                     yp[0] += hh * y[2]
                     yp[1] += hh * y[3]
                     tj = t + hh
+                gj = throat(yp[0], yp[1], c)[0]
+                if n_keep > 0 and closing == closing_j and gj > 0.0:
+                    # the last step's J, rescaled to the relaxation time there: tau at this step's
+                    # start, times (g_end / g)^2 if closing (tau falls like g^2 or slower: stiffer)
+                    tau_new = tau * (gj / g_old) ** 2
+                    for r in range(ns):
+                        for q in range(ns):
+                            J[r, q] *= tau_j / tau_new
+                    tau_j = tau_new
+                    n_keep -= 1
+                else:
+                    if closing:
+                        stats[3] += 1
+                        stats[4] += 1
+                    # rank one: the column of the inlet flow Q_in, and those of V' from it
+                    prepare(yp, tj, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, fp, J, tmp, fi, pp,
+                            not closing, J_COLQ, J_COLQ + 1)
                     stats[3] += 1
                     stats[4] += 1
-                # rank one: the column of the inlet flow Q_in, and those of V' from it
-                prepare(yp, tj, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, fp, J, tmp, fi, pp,
-                        not closing, J_COLQ, J_COLQ + 1)
-                stats[3] += 1
-                stats[4] += 1
-                Pm1, Pm2 = basis_integral(throat(yp[0], yp[1], c)[1], c)
-                for r in range(ns):
-                    J[r, 2] = Pm1 * J[r, J_COLQ]
-                    J[r, 3] = Pm2 * J[r, J_COLQ]
+                    Pm1, Pm2 = basis_integral(throat(yp[0], yp[1], c)[1], c)
+                    for r in range(ns):
+                        J[r, 2] = Pm1 * J[r, J_COLQ]
+                        J[r, 3] = Pm2 * J[r, J_COLQ]
+                    tau_j = res[D_TAU] if closing else tau
+                    closing_j = closing
+                    n_keep = J_KEEP if (np.isfinite(tau_j) and tau_j > 0.0) else 0
                 j_ready = True
             w_step(y, t, hh, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, K[0], J, PW[0], W, piv, KS,
                    tmp, fi, ynew, dw)
@@ -333,6 +357,7 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
                     mem = H_AFTER_W
             hh = min(h, t1 - t)
             j_ready = False
+            n_keep = 0
             hw_acc = 0.0
             dp_step(y, t, hh, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, K, PW, tmp, ynew, yerr, dw)
             stats[3] += 6
@@ -471,6 +496,7 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
             phase, n_ev = apply_events(ev, t_new, y, phase, c, ev_t, ev_kind, n_ev)
             h_acc = 0.0
             hw_acc = 0.0
+            n_keep = 0
             after_w = False
             if hmem[ev] > 0.0:
                 h = hmem[ev]
