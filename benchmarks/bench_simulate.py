@@ -53,7 +53,8 @@ def measure_inlet(p, name, over, U0, P_lung, goal, T) -> dict:
             runs[k], c = _timed(m, U0, P_lung, T)
             best[k] = min(best[k], c)
     a = runs[ADAPTIVE].attrs
-    return {"inlet": name, "duration": T, "goal": goal, "rtol": float(a["param_rtol"]),
+    drive = f"P_lung = {P_lung:g} Pa" if P_lung is not None else f"U0 = {U0:g} m/s"
+    return {"inlet": name, "drive": drive, "duration": T, "goal": goal, "rtol": float(a["param_rtol"]),
             "rate_fixed": T / best[FIXED], "rate_now": T / best[ADAPTIVE], "ratio": best[FIXED] / best[ADAPTIVE],
             "n_accepted": int(a["n_steps_accepted"]), "n_rejected": int(a["n_steps_rejected"]),
             "n_stiff": int(a["n_steps_stiff"]), "n_eval": int(a["n_rate_evaluations"]),

@@ -10,7 +10,7 @@ Runs, each in its own process so that nothing is warm that should not be:
   processes, and today's per-point method on a smaller map;
 * ``phonation-sweep threshold --json`` cold (an empty ``NUMBA_CACHE_DIR``) and warm (CPU s), and
   ``simulate --U0 2.8 --duration 0.01`` cold on an empty cache of its own;
-* ``benchmarks/bench_simulate.py 1.0 --no-numpy``: simulated s per CPU s of 1 s runs at 2.8 m/s on
+* ``benchmarks/bench_simulate.py 1.0 --no-numpy``: simulated s per CPU s of 1 s runs at 2.8 m/s (pressure: 2400 Pa) on
   each inlet, the error-controlled integrator beside the fixed RK4 step (today's) in the same process.
 and ``scripts/search_statistics.py`` (block ``search_cost``: the search's eigen-solves per point, the
 benchmark map's median U0_crit, the cost outside the search, a chunk's store write; several minutes).
@@ -92,7 +92,7 @@ def simulate_rows(sim: dict) -> list[tuple]:
     rows = []
     for r in sim["inlets"]:
         lo, hi = min(r["load"]), max(r["load"])
-        rows.append((f"{r['inlet']} inlet at 2.8 m/s ({r['duration']:g} s runs, load {lo:.1f}-{hi:.1f}): simulated s "
+        rows.append((f"{r['inlet']} inlet, {r.get('drive', 'U0 = 2.8 m/s')} ({r['duration']:g} s runs, load {lo:.1f}-{hi:.1f}): simulated s "
                      f"per CPU s", f"{r['rate_fixed']:.2f} (fixed RK4, same process)",
                      f"{r['rate_now']:.2f} ({r['ratio']:.1f}x; {r['n_eval'] / r['duration']:.3g} rate evaluations "
                      f"per simulated s)", f">= {r['goal']:g}", _met(r["rate_now"] >= r["goal"])))

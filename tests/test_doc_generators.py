@@ -35,7 +35,7 @@ def test_performance_verdict_follows_the_numbers():
 
 def test_nonlinear_rows_flag_each_inlet_against_its_goal():
     def inlet(name, goal, now):
-        return {"inlet": name, "duration": 1.0, "goal": goal, "rtol": 3e-6, "rate_fixed": 1.2, "rate_now": now,
+        return {"inlet": name, "drive": "U0 = 2.8 m/s", "duration": 1.0, "goal": goal, "rtol": 3e-6, "rate_fixed": 1.2, "rate_now": now,
                 "ratio": now / 1.2, "n_accepted": 10, "n_rejected": 1, "n_stiff": 0, "n_eval": 50000,
                 "samples": 50001, "load": [1.5, 0.5]}
     sim = {"inlets": [inlet("flow", 5.0, 5.1), inlet("cavity", 4.0, 3.9)], "cores": 2}
