@@ -15,8 +15,8 @@ at a quarter, a half, three quarters and the end of an accepted step is tested f
 samples are on the grid t = k ds (ds = dt x output_every) from the dense output; their
 diagnostics (loads, flows, pressures) from one rate evaluation each, or, in a step without an
 event, from a cubic through exact diagnostics: after two steps of the same smooth stretch (no
-event and no Rosenbrock-W step since; the gap, or in contact the penetration, changing by at most
-``HIST_GAP`` of itself, or the quadratic through the first three nodes extrapolated to the fourth
+event and no Rosenbrock-W step since; out of contact; the gap changing by at most ``HIST_GAP`` of
+itself, or the quadratic through the first three nodes extrapolated to the fourth
 within ``HIST_TOL``), through those at the starts of the two steps before and at the ends of
 this one, all of them evaluations the steps made anyway (no further evaluation); else, with more
 than ``INTERP_MIN`` samples, through those at theta = 0, 1/3, 2/3 and 1 of the step (two
@@ -417,10 +417,10 @@ def integrate_adaptive(y0, w0, phase0, t0, t1, t_final, ds, k0, hmem, U0a, U0rat
             n_in = 0
             while (k + n_in) * ds <= t_new + tiny and n_out + n_in < max_out:
                 n_in += 1
-            # (not where the gap, or in contact the penetration -g, changes by more than HIST_GAP of
-            # itself over the nodes: the loads grow like 1/g^2 towards closure, the contact stress
-            # like (-g)^3/2 from its onset)
-            use_hist = ev == 0 and n_hist == 2 and (
+            # (not in contact: the peak stress, 10 x further off the reference with it; nor where the
+            # gap changes by more than HIST_GAP of itself over the nodes, the loads growing like 1/g^2
+            # towards closure, unless the extrapolation test finds them smooth)
+            use_hist = ev == 0 and n_hist == 2 and d0[8] == 0.0 and (
                 abs((x_old - L1) * y[2] + y[3]) * (t + hh - th_hist[0]) <= HIST_GAP * abs(g_old)
                 or extrapolation_agrees(th_hist[0], th_hist[1], t, d_hist[0], d_hist[1], d0, t + hh, d3, HIST_TOL))
             if use_hist or n_in > (INTERP_MIN if ev == 0 else INTERP_EVENT):
