@@ -36,6 +36,61 @@ def test_rtol_out_of_range_is_one_clear_error(bad):
         get_preset("sidlof2005").with_overrides({"rtol": bad})
 
 
+def _integrate_from_rest(overrides, drive, T):
+    """(model, what ``adaptive.integrate_adaptive`` returns) for a run of T s from rest, as ``simulate``
+    calls it (one call, no segments)."""
+    from phonation_sweep.physics.geometry import throat
+    from phonation_sweep.physics.model import Model
+    from phonation_sweep.solvers.adaptive import error_scales, integrate_adaptive, step_memory
+    from phonation_sweep.solvers.simulate import H_MAX_PERIODS
+
+    model = Model.from_params(get_preset("sidlof2005").with_overrides(overrides))
+    p, geo = model.params, model.geometry
+    gc = p.numerics.g_closure if model.inlet == "flow" else p.airways.g_min
+    ps2, ps1 = model.static_psub_coef
+    return model, integrate_adaptive(
+        np.zeros(model.n_state), np.zeros(2), 1 if throat(0.0, 0.0, geo.coef)[0] > gc else 0, 0.0, T, T,
+        p.numerics.dt, 0, step_memory(p.numerics.dt), drive, 0.0, model.flow_factor, ps2, ps1, gc, p.numerics.event_tol,
+        p.numerics.rtol, error_scales(model), H_MAX_PERIODS / p.structure.f1, 2.0, 20 * geo.H0, model.kernel_args(),
+        geo.x.size, p.airways.tau_fraction, p.airways.gap_fraction)
+
+
+def test_rosenbrock_w_jacobians_are_rank_one_and_reused():
+    """The cavity's Rosenbrock-W steps (``adaptive``: the Q_in column differenced, rescaled for up to
+    J_KEEP further steps) take fewer Jacobian evaluations than steps, and at least one per
+    J_KEEP + 1 of them (a closing step's J costs two: the rate at the predicted end and the column)."""
+    from phonation_sweep.solvers.adaptive import J_KEEP
+
+    _, r = _integrate_from_rest({"inlet": "cavity", "V_sub": 5e-5}, 2.8, 0.05)
+    stats = r[15]
+    assert r[11] == 0 and stats[2] > 50
+    assert stats[2] / (J_KEEP + 1) <= stats[4] < stats[2]
+    assert 0 < stats[5] < stats[3] - stats[4]       # the samples' evaluations, a small share
+
+
+def test_extrapolation_test_accepts_a_smooth_stretch_and_refuses_a_kink():
+    """``sample_diagnostics.extrapolation_agrees``: exact for a quadratic in every column, within
+    HIST_TOL for a sinusoid sampled 40 steps a period, refused across a kink (|t| at 0) and when
+    a single column jumps."""
+    from phonation_sweep.solvers.adaptive import HIST_TOL
+    from phonation_sweep.solvers.sample_diagnostics import extrapolation_agrees
+
+    def rows(f, ts):
+        return [np.array([f(t) * (1 + c) for c in range(14)]) for t in ts]
+
+    ts = (0.0, 1.0, 2.0, 3.0)
+    assert extrapolation_agrees(*ts[:3], *rows(lambda t: 2 + t - 0.3 * t * t, ts[:3]), ts[3],
+                                rows(lambda t: 2 + t - 0.3 * t * t, ts[3:])[0], 1e-12)
+    h = 2 * np.pi / 40
+    sin = [np.sin(1.0 + h * t) for t in ts]
+    d = [np.full(14, v) for v in sin]
+    assert extrapolation_agrees(*ts[:3], *d[:3], ts[3], d[3], HIST_TOL)
+    assert not extrapolation_agrees(-3.0, -2.0, -1.0, *rows(abs, (-3, -2, -1)), 1.0, rows(abs, (1,))[0], HIST_TOL)
+    jump = d[3].copy()
+    jump[7] *= 1.1
+    assert not extrapolation_agrees(*ts[:3], *d[:3], ts[3], jump, HIST_TOL)
+
+
 @pytest.mark.parametrize("overrides,drive", [({}, 2.8), ({"inlet": "cavity", "V_sub": 5e-5}, 2.8)],
                          ids=["flow", "cavity"])
 def test_interpolated_sample_diagnostics_agree_with_a_fresh_evaluation(overrides, drive):
@@ -44,22 +99,10 @@ def test_interpolated_sample_diagnostics_agree_with_a_fresh_evaluation(overrides
     column is within 1e-3 of its range of a fresh evaluation at the stored (t, y, phase), and
     everywhere within 1e-2; the gap and x_min are exact (from the state); many samples are
     interpolated, not evaluated (else the test checks nothing)."""
-    from phonation_sweep.physics.geometry import throat
-    from phonation_sweep.physics.model import Model
-    from phonation_sweep.solvers.adaptive import error_scales, integrate_adaptive, step_memory
-    from phonation_sweep.solvers.simulate import H_MAX_PERIODS, diagnostics
+    from phonation_sweep.solvers.simulate import diagnostics
 
-    model = Model.from_params(get_preset("sidlof2005").with_overrides(overrides))
-    p, geo = model.params, model.geometry
-    gc = p.numerics.g_closure if model.inlet == "flow" else p.airways.g_min
-    ps2, ps1 = model.static_psub_coef
-    T = 0.1
-    r = integrate_adaptive(np.zeros(model.n_state), np.zeros(2), 1 if throat(0.0, 0.0, geo.coef)[0] > gc else 0,
-                           0.0, T, T, p.numerics.dt, 0, step_memory(p.numerics.dt), drive, 0.0, model.flow_factor, ps2, ps1,
-                           gc,
-                           p.numerics.event_tol, p.numerics.rtol, error_scales(model), H_MAX_PERIODS / p.structure.f1,
-                           2.0, 20 * geo.H0, model.kernel_args(), geo.x.size, p.airways.tau_fraction,
-                           p.airways.gap_fraction)
+    model, r = _integrate_from_rest(overrides, drive, 0.1)
+    ps2, ps1, geo = *model.static_psub_coef, model.geometry
     ts, ys, ph, n, status, dg = r[0], r[1], r[3], r[4], r[11], r[13]
     assert status == 0
     fresh = diagnostics(ts[:n], ys[:n], ph[:n], drive, 0.0, model.flow_factor, ps2, ps1, model.kernel_args(),
