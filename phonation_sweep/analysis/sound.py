@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 import xarray as xr
-from scipy.io import wavfile
-from scipy.ndimage import gaussian_filter1d
-from scipy.signal import ShortTimeFFT, resample_poly
+
+# scipy's ndimage, signal and io are imported where they are used: scipy.signal alone costs
+# about 1.5 CPU s of import, more than a short simulation (docs/performance.md, "Start-up")
 
 from .dataset import check_variables
 from ..io.output import atomic_path
@@ -75,6 +75,8 @@ def band_limited_flow(ds: xr.Dataset, bandwidth: float | None = DEFAULT_BANDWIDT
         raise ValueError(f"bandwidth = {bandwidth:g} Hz needs samples at >= {4 * bandwidth:g} Hz; the run has "
                          f"{fs:.4g} Hz (lower output_every)")
     sigma = np.sqrt(np.log(2) / 2) / (np.pi * bandwidth) * fs     # in samples
+    from scipy.ndimage import gaussian_filter1d
+
     return gaussian_filter1d(Q, sigma, mode="nearest")
 
 
@@ -139,6 +141,8 @@ def resample(p: xr.DataArray, sample_rate: float) -> np.ndarray:
     rate_mid = sample_rate * down / up
     n_mid = int(np.floor((t[-1] - t[0]) * rate_mid)) + 1
     x_mid = np.interp(t[0] + np.arange(n_mid) / rate_mid, t, x)
+    from scipy.signal import resample_poly
+
     y = resample_poly(x_mid, up, down)
     n_out = int(np.floor((t[-1] - t[0]) * sample_rate)) + 1
     return y[:n_out]
@@ -190,6 +194,8 @@ def write_wav(obj, path, sample_rate: int = 44100, *, r: float = 0.2, peak: floa
     scale = peak * 32767 / top if top > silence else 0.0
     data = np.round(y * scale).astype(np.int16)
     path = Path(path)
+    from scipy.io import wavfile
+
     with atomic_path(path) as tmp:
         wavfile.write(tmp, int(sample_rate), data)
     return path
@@ -210,6 +216,8 @@ def write_calibrated_wav(obj, path, sample_rate: int = 44100, *, r: float = 0.2,
     """
     y = pressure_samples(obj, sample_rate, r, remove_mean)
     path = Path(path)
+    from scipy.io import wavfile
+
     with atomic_path(path) as tmp:
         wavfile.write(tmp, int(sample_rate), y.astype(np.float32))
     return path
@@ -233,6 +241,8 @@ def spectrogram(obj, *, r: float = 0.2, window_duration: float = 0.04, overlap: 
     x = np.interp(t[0] + np.arange(int((t[-1] - t[0]) * rate) + 1) / rate, t, p.values)
     nperseg = max(16, min(int(round(window_duration * rate)), len(x)))
     hop = max(1, int(round(nperseg * (1 - overlap))))
+    from scipy.signal import ShortTimeFFT
+
     stft = ShortTimeFFT.from_window("hann", rate, nperseg, nperseg - hop, scale_to="psd",
                                     fft_mode="onesided2X")
     S = stft.spectrogram(x - x.mean())

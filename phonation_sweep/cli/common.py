@@ -149,10 +149,10 @@ def compile_note(*kernels) -> str | None:
     process nor in numba's on-disk cache yet, so the first run's silence is explained.  The
     right-hand side ``evaluate`` is always asked too: it is called by address, not linked into
     the entry kernels' cached code, so it compiles on its own after a change to the model."""
-    from ..physics.kernel import is_cached
+    from ..physics.kernel import is_cached, is_compiled
     from ..physics.model import evaluate
 
-    if all(is_cached(k) for k in (*kernels, evaluate)):
+    if not is_compiled() or all(is_cached(k) for k in (*kernels, evaluate)):
         return None
     return ("compiling the solver (first run only: numba compiles the kernels once and caches them; "
             "minutes on 2 cores, with no progress meanwhile; docs/sweeps.md lists measured times)...")

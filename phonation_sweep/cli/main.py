@@ -18,6 +18,7 @@ from .runs import register_audio, register_figures, register_measures
 from .sensitivity import register_sensitivity
 from .solve import register_bifurcation, register_locus, register_simulate, register_threshold
 from .sweeps import register_export, register_plot, register_sweep, register_verify
+from .tier import add_jit_option, decide_tier
 
 
 #: every command, in the order of ``--help``: add a new command's register_* here
@@ -68,6 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     for reg in REGISTRARS:
         reg(sub)
+    for command in sub.choices.values():     # every command takes --jit (cli/tier.py)
+        add_jit_option(command)
     return parser
 
 
@@ -75,6 +78,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        decide_tier(args, entry=argv is None)   # before any kernel module is imported
         return int(args.func(args) or 0)
     except (ParameterError, UsageError) as exc:
         print(f"error: {exc}", file=sys.stderr)

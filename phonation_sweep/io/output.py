@@ -94,9 +94,40 @@ def atomic_path(path: str | os.PathLike, suffix: str = ".partial") -> Iterator[s
 
 def write_netcdf_atomic(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     """Write ``ds`` with netCDF4 to a temporary file beside ``path`` and rename it into place."""
-    with atomic_path(path) as tmp:
+    with atomic_path(path) as tmp, _without_dask(ds):
         ds.to_netcdf(tmp, engine="netcdf4")
     return Path(path)
+
+
+@contextmanager
+def _without_dask(ds: xr.Dataset) -> Iterator[None]:
+    """While ``ds`` holds no dask array and dask.distributed is not imported in this process (so
+    no distributed client can be running), xarray's writers are given the answer its check would
+    give, dask's threaded scheduler, instead of importing dask.distributed and dask.array to ask
+    (about 1 CPU s, more than a short simulation; docs/performance.md, "Start-up").  For an
+    unchunked dataset that answer only picks the (threaded) lock: the file is the same.  Otherwise
+    xarray asks as usual."""
+    import sys
+
+    if "distributed" in sys.modules or ds.chunks:
+        yield
+        return
+    from xarray.backends import locks, writers
+
+    patched = [m for m in (locks, writers) if hasattr(m, "get_dask_scheduler")]
+    saved = [m.get_dask_scheduler for m in patched]
+    for m in patched:
+        m.get_dask_scheduler = _threaded
+    try:
+        yield
+    finally:
+        for m, f in zip(patched, saved):
+            m.get_dask_scheduler = f
+
+
+def _threaded(get=None, collection=None) -> str:
+    """xarray's ``get_dask_scheduler`` without dask.distributed and dask arrays: threaded."""
+    return "threaded"
 
 
 # A run's file layout.  CF-1.8 (and the IOOS compliance checker) require a dimension named ``time`` to

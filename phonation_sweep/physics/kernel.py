@@ -25,115 +25,94 @@ of a compile result), which compiles or loads the callee first.  Results are bit
 a linked call (the same machine code of the callee; numba compiles without fast-math, so inlining
 never changes the arithmetic).  The call costs what a call with the callee's (exploded) arguments
 costs, about 0.1 us: use it on functions that run for microseconds, not on small helpers.
+
+Two tiers run the same Python source.  The compiled tier (numba, ``cache=True``) is the default:
+the library, sweeps and their workers, long simulations.  The interpreted tier returns each
+kernel as the plain Python function (numba is then never imported; ``njit`` here does the same for
+the helpers inlined at numba's IR level), for commands whose work costs less interpreted than the
+compile they would otherwise pay (``cli/tier.py`` holds the command line's cost rule).  The tier
+is chosen once per process, before the first kernel is defined: :func:`choose_tier` (the command
+line) or the environment variable ``PHONATION_SWEEP_JIT`` (``on``/``auto``: compiled, ``off``:
+interpreted; ``NUMBA_DISABLE_JIT=1`` also means interpreted).  Once a kernel module is imported,
+the tier stays what it was.
 """
 from __future__ import annotations
 
-import hashlib
-import importlib
-import inspect
-from dataclasses import dataclass
+import os
 
-from llvmlite import binding as llvm
-from numba import config, njit, types
-from numba.core import cgutils
-from numba.core.imputils import impl_ret_new_ref
-from numba.core.registry import CPUDispatcher
+#: the environment variable that chooses the tier: on (compiled), off (interpreted), auto
+ENV = "PHONATION_SWEEP_JIT"
+JIT_CHOICES = ("auto", "on", "off")
+
+_compiled: bool | None = None       # the process's tier once decided (True: numba)
 
 
-class _OneSpecialisation(CPUDispatcher):
-    """A CPU dispatcher that types calls from compiled code with unliteral arguments."""
-
-    _literal_positions: frozenset = frozenset()
-
-    def get_call_template(self, args, kws):
-        _, args = self._compiler.fold_argument_types(args, kws)
-        args = tuple(a if i in self._literal_positions else types.unliteral(a) for i, a in enumerate(args))
-        return super().get_call_template(args, {})
+def jit_setting() -> str:
+    """``PHONATION_SWEEP_JIT``'s value (``auto`` when unset); ValueError naming it if not one of
+    auto, on, off."""
+    value = os.environ.get(ENV, "auto").strip().lower() or "auto"
+    if value not in JIT_CHOICES:
+        raise ValueError(f"{ENV}={value!r} is not allowed: must be one of {', '.join(JIT_CHOICES)}")
+    return value
 
 
-def _symbol(py_func, args) -> str:
-    """The stable name an overload of ``py_func`` for the argument types ``args`` is published under."""
-    digest = hashlib.sha1(str(tuple(args)).encode()).hexdigest()[:20]
-    return f"phonation_sweep.byaddr.{py_func.__module__}.{py_func.__qualname__}.{digest}"
+def _numba_disabled() -> bool:
+    """NUMBA_DISABLE_JIT set (read as numba reads it, without importing numba)."""
+    text = os.environ.get("NUMBA_DISABLE_JIT", "0").strip()
+    try:
+        return bool(int(text))
+    except ValueError:
+        return False
 
 
-@dataclass(frozen=True)
-class _Republish:
-    """Run before a cached caller is loaded: publish the callee's overload for ``args`` again
-    (compiling or loading it).  A value (hashable, picklable by reference to its module)."""
-    module: str
-    qualname: str
-    args: tuple
-
-    def __call__(self):
-        disp = importlib.import_module(self.module)
-        for part in self.qualname.split("."):
-            disp = getattr(disp, part)
-        disp.compile(self.args)     # loads or compiles it; add_overload publishes it
-        _publish(disp, disp.overloads[self.args])
+def choose_tier(compiled: bool) -> bool:
+    """Decide the process's tier (True: compiled) unless it is decided already (a kernel module
+    was imported, or this was called before); returns the tier in force."""
+    global _compiled
+    if _compiled is None:
+        _compiled = bool(compiled) and not _numba_disabled()
+    return _compiled
 
 
-def _publish(disp, cres) -> None:
-    """Make the compiled overload ``cres`` of ``disp`` callable by its stable symbol, and make the
-    calls from compiled code use that symbol instead of linking ``cres``'s library."""
-    fndesc = cres.fndesc
-    args = tuple(cres.signature.args)
-    name = _symbol(disp.py_func, args)
-    llvm.add_symbol(name, cres.library.get_pointer_to_function(fndesc.llvm_func_name))
-    republish = _Republish(disp.py_func.__module__, disp.py_func.__qualname__, args)
-
-    def call_by_symbol(context, builder, sig, argvals):
-        fnty = context.call_conv.get_function_type(fndesc.restype, fndesc.argtypes)
-        fn = cgutils.get_or_insert_function(builder.module, fnty, name)
-        status, retval = context.call_conv.call_function(builder, fn, fndesc.restype, fndesc.argtypes, argvals)
-        with cgutils.if_unlikely(builder, status.is_error):
-            context.call_conv.return_status_propagate(builder, status)
-        context.active_code_library._reload_init.add(republish)
-        return impl_ret_new_ref(context, builder, fndesc.restype, retval)
-
-    call_by_symbol.signature = fndesc.argtypes
-    call_by_symbol.libs = ()
-    ctx = disp.targetctx
-    if cres.entry_point in ctx._defns:
-        ctx.remove_user_function(cres.entry_point)
-    ctx.insert_func_defn([(call_by_symbol, cres.entry_point, fndesc.argtypes)])
-
-
-class _ByAddress(_OneSpecialisation):
-    """``_OneSpecialisation`` whose overloads compiled callers call by symbol (module docstring)."""
-
-    def add_overload(self, cres):
-        super().add_overload(cres)
-        if not cres.objectmode:
-            _publish(self, cres)
+def is_compiled() -> bool:
+    """The process's tier, deciding it if nobody has: compiled unless ``PHONATION_SWEEP_JIT=off``
+    or ``NUMBA_DISABLE_JIT=1`` (library users get the compiled tier)."""
+    if _compiled is None:
+        choose_tier(jit_setting() != "off")
+    return _compiled
 
 
 def kernel(func=None, *, literal: tuple[str, ...] = (), cache: bool = True, by_address: bool = False,
            **options):
     """``@kernel`` or ``@kernel(literal=("flag",), by_address=True, inline=...)``:
     ``njit(cache=True, **options)`` with one specialisation per non-literal argument type, called
-    by address from compiled callers if ``by_address`` (the module docstring)."""
+    by address from compiled callers if ``by_address`` (the module docstring); in the interpreted
+    tier the function itself."""
     def wrap(f):
-        if config.DISABLE_JIT:
+        if not is_compiled():
             return f
-        positions = frozenset(i for i, name in enumerate(inspect.signature(f).parameters) if name in literal)
-        cls = _ByAddress if by_address else _OneSpecialisation
-        disp = cls(py_func=f, locals={}, targetoptions={"nopython": True, **options})
-        disp._literal_positions = positions
-        if cache:
-            disp.enable_caching()
-        return disp
+        from .kernel_jit import dispatcher
+        return dispatcher(f, literal, cache, by_address, options)
 
-    if options.get("inline", "never") != "never":
-        # inlined at numba's IR level: no dispatch of its own, so a plain njit
-        return njit(cache=cache, **options) if func is None else njit(cache=cache, **options)(func)
+    return wrap if func is None else wrap(func)
+
+
+def njit(func=None, **options):
+    """numba's ``njit(**options)`` in the compiled tier, the function itself in the interpreted one
+    (for the helpers that are inlined at numba's IR level, ``inline="always"``)."""
+    def wrap(f):
+        if not is_compiled():
+            return f
+        from .kernel_jit import njit_function
+        return njit_function(f, options)
+
     return wrap if func is None else wrap(func)
 
 
 def is_cached(disp) -> bool:
     """True when the compiled function ``disp`` needs no compiling: it is compiled in this process
     or numba's on-disk cache (``NUMBA_CACHE_DIR`` or ``__pycache__``) holds an overload of it for its
-    current source."""
+    current source.  False for an interpreted kernel (a plain function)."""
     if getattr(disp, "overloads", None):
         return True
     cache_file = getattr(getattr(disp, "_cache", None), "_cache_file", None)
@@ -143,3 +122,12 @@ def is_cached(disp) -> bool:
         return bool(cache_file._load_index())
     except Exception:       # an unreadable index is a cache numba will rebuild: not cached
         return False
+
+
+def __getattr__(name: str):
+    """The compiled tier's machinery under its former names (numba's cache files written before it
+    moved to ``kernel_jit`` pickle ``kernel._Republish`` by reference)."""
+    if name in ("_Republish", "_ByAddress", "_OneSpecialisation", "_publish", "_symbol"):
+        from . import kernel_jit
+        return getattr(kernel_jit, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

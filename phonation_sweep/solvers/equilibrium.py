@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from ..physics.kernel import njit
 
 from ..physics.jacobian import rate_jacobian
 from ..physics.kernel import kernel

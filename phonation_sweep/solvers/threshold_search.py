@@ -45,7 +45,7 @@ Newton is no longer inlined (``_equilibrium_broyden``, ``_rate`` and the Jacobia
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from ..physics.kernel import njit
 
 from ..physics.jacobian import derived_for, rate_jacobian
 from ..physics.kernel import kernel
