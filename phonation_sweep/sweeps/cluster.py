@@ -66,6 +66,8 @@ def local_cluster(workers: int, dashboard: str | None = None):
 
     from distributed import LocalCluster
 
+    from ..physics.kernel import ENV
+
     short_message_logs()
     if dashboard is None:   # dask's HTTP server (health, metrics) stays, on a free loopback port
         http = {"dashboard_address": None, "scheduler_kwargs": {"dashboard": False,
@@ -73,7 +75,8 @@ def local_cluster(workers: int, dashboard: str | None = None):
     else:
         http = {"dashboard_address": dashboard_address(dashboard)}
     return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host=LOOPBACK,
-                        worker_dashboard_address=None, silence_logs=logging.ERROR, **http)
+                        worker_dashboard_address=None, silence_logs=logging.ERROR,
+                        env={ENV: "on"}, **http)     # workers always run compiled (physics/kernel.py)
 
 
 def tls_security(ca_file: str, cert: str, key: str | None = None, *,
