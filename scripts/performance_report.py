@@ -8,8 +8,10 @@ Runs, each in its own process so that nothing is warm that should not be:
   the grids, today's (reference) search beside the fast one;
 * ``benchmarks/bench_sweep.py --points P``: a P-point threshold map serial, on 1 and on 2 worker
   processes, and today's per-point method on a smaller map;
-* ``phonation-sweep threshold --json`` cold (an empty ``NUMBA_CACHE_DIR``) and warm (CPU s), and
-  ``simulate --U0 2.8 --duration 0.01`` cold on an empty cache of its own.
+* the start-up (:func:`startup`): ``phonation-sweep threshold --json`` cold (an empty
+  ``NUMBA_CACHE_DIR``) and warm, ``simulate --U0 2.8 --duration 0.01`` cold, all with the default
+  tier rule (``--jit auto``); ``simulate --duration 0.2`` cold with auto and in each tier; the
+  compiled tier's own cold compile (``--jit on``), all CPU s.
 and ``scripts/search_statistics.py`` (block ``search_cost``: the search's eigen-solves per point, the
 benchmark map's median U0_crit, the cost outside the search, a chunk's store write; several minutes).
 Prints the blocks; ``--write`` puts them into docs/performance.md.  Takes several minutes (the cold
@@ -56,19 +58,43 @@ def _cpu_of(cmd, env) -> float:
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
+def _startup_env(cache: str) -> dict:
+    """The environment of a start-up measurement: an empty numba cache of its own (``cache``) and
+    Python's bytecode files used as an installed package has them (the tree is byte-compiled
+    first: PYTHONDONTWRITEBYTECODE, if set here, would make every start compile the sources)."""
+    env = _env(NUMBA_CACHE_DIR=cache)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
 def startup() -> dict:
-    """CPU s of ``threshold --json``: cold (empty numba cache) and warm (best of 3); and of
-    ``simulate --U0 2.8 --duration 0.01`` cold, on an empty cache of its own."""
-    cmd = [sys.executable, "-m", "phonation_sweep", "threshold", "--json"]
+    """CPU s of the command line's first results, each on an empty numba cache of its own (cold)
+    with the default tier rule (``--jit auto``, cli/tier.py): ``threshold --json`` cold and warm
+    (best of 3), ``simulate --U0 2.8 --duration 0.01`` cold, and ``simulate --duration 0.2`` (what
+    ``make seed`` runs) cold in each tier and with auto, to show that auto takes the cheaper one;
+    and the compiled tier's own cold compile (``threshold --json --jit on``, then warm)."""
+    subprocess.run([sys.executable, "-m", "compileall", "-q", "phonation_sweep"], cwd=ROOT, check=True)
+    th = [sys.executable, "-m", "phonation_sweep", "threshold", "--json"]
+    out = {}
     with tempfile.TemporaryDirectory() as cache:
-        env = _env(NUMBA_CACHE_DIR=cache)
-        cold = _cpu_of(cmd, env)
-        warm = min(_cpu_of(cmd, env) for _ in range(3))
+        env = _startup_env(cache)
+        out["cold"] = _cpu_of(th, env)
+        out["warm"] = min(_cpu_of(th, env) for _ in range(3))
     with tempfile.TemporaryDirectory() as cache:
-        sim = [sys.executable, "-m", "phonation_sweep", "simulate", "--U0", "2.8", "--duration", "0.01",
-               "--out", str(Path(cache) / "sim.nc")]
-        cold_sim = _cpu_of(sim, _env(NUMBA_CACHE_DIR=cache))
-    return {"cold": cold, "warm": warm, "cold_simulate": cold_sim}
+        env = _startup_env(cache)
+        out["compile_on"] = _cpu_of([*th, "--jit", "on"], env)
+        out["warm_on"] = min(_cpu_of([*th, "--jit", "on"], env) for _ in range(2))
+
+    def simulate(duration, jit, cache):
+        cmd = [sys.executable, "-m", "phonation_sweep", "simulate", "--U0", "2.8", "--duration", str(duration),
+               "--out", str(Path(cache) / "sim.nc"), "--jit", jit]
+        return _cpu_of(cmd, _startup_env(cache))
+
+    for key, duration, jit in (("cold_simulate", 0.01, "auto"), ("seed_auto", 0.2, "auto"),
+                               ("seed_off", 0.2, "off"), ("seed_on", 0.2, "on")):
+        with tempfile.TemporaryDirectory() as cache:
+            out[key] = simulate(duration, jit, cache)
+    return out
 
 
 def _met(ok: bool) -> str:
@@ -98,12 +124,17 @@ def render(th: dict, sw: dict, st: dict, loads: list[float]) -> str:
         (f"{sw['workers']} workers / serial; 1 worker / serial (points/s)", "1.74; 1.05 (issue)",
          f"{sw['ratio_two']:.2f}; {sw['ratio_one']:.2f}", ">= 1.8; >= 0.95",
          _met(sw["ratio_two"] >= 1.8 and sw["ratio_one"] >= 0.95)),
-        ("cold `threshold --json`, empty NUMBA_CACHE_DIR (CPU)", ISSUE_TODAY["cold_threshold"],
-         f"{st['cold']:.1f} s", "<= 8 s", _met(st["cold"] <= 8)),
-        ("cold `simulate --U0 2.8 --duration 0.01`, empty NUMBA_CACHE_DIR (CPU)", ISSUE_TODAY["cold_simulate"],
-         f"{st['cold_simulate']:.1f} s", "<= 12 s", _met(st["cold_simulate"] <= 12)),
-        ("warm `threshold --json` (CPU)", ISSUE_TODAY["warm_threshold"], f"{st['warm']:.2f} s", "<= 0.5 s",
-         _met(st["warm"] <= 0.5)),
+        ("cold `threshold --json`, empty NUMBA_CACHE_DIR (CPU; tier auto: interpreted)",
+         ISSUE_TODAY["cold_threshold"], f"{st['cold']:.1f} s", "<= 8 s", _met(st["cold"] <= 8)),
+        ("cold `simulate --U0 2.8 --duration 0.01`, empty NUMBA_CACHE_DIR (CPU; tier auto: interpreted)",
+         ISSUE_TODAY["cold_simulate"], f"{st['cold_simulate']:.1f} s", "<= 12 s", _met(st["cold_simulate"] <= 12)),
+        ("warm `threshold --json` (CPU; tier auto: interpreted)", ISSUE_TODAY["warm_threshold"],
+         f"{st['warm']:.2f} s", "<= 0.5 s", _met(st["warm"] <= 0.5)),
+        ("cold `simulate --duration 0.2` (`make seed`): auto; interpreted; compiled (CPU)", "",
+         f"{st['seed_auto']:.1f}; {st['seed_off']:.1f}; {st['seed_on']:.1f} s",
+         "auto within 15 % of the cheaper tier", _met(st["seed_auto"] <= 1.15 * min(st["seed_off"], st["seed_on"]))),
+        ("the compiled tier's own cold compile: `threshold --json --jit on`, empty cache; then warm (CPU)",
+         ISSUE_TODAY["cold_threshold"], f"{st['compile_on']:.1f} s; {st['warm_on']:.2f} s", "", ""),
         (f"U0_crit, {g['n']} x {g['n']} eta x gap grid: largest relative difference", "", f"{g['max_rel_diff_U0_crit']:.1e}",
          "<= 5e-4", _met(g["max_rel_diff_U0_crit"] <= 5e-4)),
         (f"kind agreeing, {g['n']} x {g['n']} grid", "", f"{100 * g['kind_agreement']:.2f} %", ">= 99.5 %",

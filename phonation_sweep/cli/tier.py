@@ -39,8 +39,8 @@ COMPILE_S = 30.0
 LOAD_S = 1.0
 #: CPU s of one threshold of the seed's model interpreted (with the Lyapunov coefficient), per inlet
 THRESHOLD_S = {"flow": 0.5, "cavity": 1.8, "pressure": 14.0}
-#: the factor ``--sensitivities`` puts on a threshold's work (flow inlet, all parameters: 2.3)
-SENSITIVITIES_FACTOR = 3.0
+#: the factor ``--sensitivities`` puts on a threshold's work (flow inlet, all parameters, measured)
+SENSITIVITIES_FACTOR = 2.3
 #: CPU s per simulated second at U0 = 2.8 m/s (pressure: P_lung = 2400 Pa), interpreted and compiled
 SIMULATE_S = {"flow": 69.0, "cavity": 97.0, "pressure": 190.0}
 SIMULATE_COMPILED_S = {"flow": 0.4, "cavity": 0.7, "pressure": 0.6}
@@ -105,9 +105,9 @@ def auto_tier(args, params) -> tuple[bool, str]:
     compiled = (LOAD_S if warm else COMPILE_S) + compiled_work
     if compiled <= interpreted:
         return True, ""
-    return False, (f"solver interpreted (--jit auto): about {interpreted:.0f} CPU s of work, less than the "
-                   f"compile of about {COMPILE_S:.0f} s that numba's empty cache would cost; --jit on compiles "
-                   f"it once for faster runs")
+    return False, (f"running the solver interpreted (--jit auto): about {interpreted:.0f} CPU s of work, less "
+                   f"than the {COMPILE_S:.0f} s or more of compiling that numba's empty cache would cost; "
+                   f"--jit on compiles it once for faster runs")
 
 
 def decide_tier(args, entry: bool) -> bool | None:

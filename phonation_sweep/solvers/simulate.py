@@ -40,7 +40,7 @@ import time as _time
 import numpy as np
 import xarray as xr
 
-from ..physics.kernel import kernel
+from ..physics.kernel import is_compiled, kernel
 from .. import __version__
 from ..physics.families import is_family
 from ..physics.geometry import GC_L1, throat
@@ -419,8 +419,10 @@ class _Progress:
         self.last = now
         if est is not None:
             tail = f"{est[0]:.3g}x real time, {est[1]:.0f} s left"
-        else:
+        elif is_compiled():
             tail = "estimating the time left (the first segment includes the numba compilation)"
+        else:
+            tail = "estimating the time left"
         print(f"  simulated {t:.3f} of {self.duration:.3f} s, {tail}", file=sys.stderr, flush=True)
 
 
