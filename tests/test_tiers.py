@@ -226,3 +226,20 @@ def test_sweep_workers_run_compiled_whatever_the_client_runs(monkeypatch):
     monkeypatch.setenv("PHONATION_SWEEP_JIT", "off")
     with local_cluster(1) as cluster, Client(cluster) as client:
         assert list(client.run(is_compiled).values()) == [True]
+
+
+def test_the_command_line_runs_a_threshold_interpreted_without_numba_and_gives_the_compiled_answer(capsys):
+    """``python -m phonation_sweep threshold --json`` (the entry point, ``--jit auto``): numba is never
+    imported (``-X importtime`` lists every import) and the JSON is the compiled tier's, character
+    for character."""
+    from phonation_sweep.cli import main
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
+    env.pop("PHONATION_SWEEP_JIT", None)
+    run = subprocess.run([sys.executable, "-X", "importtime", "-m", "phonation_sweep", "threshold", "--json",
+                          "--criticality", "none"], cwd=ROOT, env=env, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    imported = [line.rsplit("|", 1)[-1].strip() for line in run.stderr.splitlines() if line.startswith("import time:")]
+    assert "numpy" in imported and not [m for m in imported if m.split(".")[0] in ("numba", "llvmlite")]
+    assert main(["threshold", "--json", "--criticality", "none"]) == 0      # this process: compiled
+    assert run.stdout == capsys.readouterr().out

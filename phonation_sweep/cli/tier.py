@@ -20,9 +20,9 @@ than even a warm compiled start), the cavity and pressure inlets' thresholds and
 simulations are interpreted while the cache is cold, and a long simulation or anything with a
 warm cache and much work is compiled.  ``scripts/performance_report.py`` measures the start-up
 rows in both tiers (docs/performance.md, "Start-up").  The constants were measured on the 2-core
-machine of issue 17 at load 1-5 (``benchmarks/bench_simulate.py``-style timing of ``simulate`` and
-``find_threshold`` alone, each tier in its own process); the rule only has to order two costs
-that differ by 10x or more, not to predict them.
+machine of issue 17 at load 1-5 and are measured again, beside these values, by
+``benchmarks/bench_tiers.py`` (the work alone, each tier in its own process); the rule only has
+to order two costs that differ by 10x or more, not to predict them.
 """
 from __future__ import annotations
 
