@@ -1,6 +1,7 @@
 """The constants of the command line's tier rule (``phonation_sweep/cli/tier.py``) measured again:
-the CPU of each workload's work alone (imports and, compiled, the compile excluded by a warm-up)
-in an interpreted and a compiled process, printed beside the constant the rule uses and their
+the CPU of each workload's work alone in an interpreted and a compiled process (imports excluded;
+a simulation after a 1 ms warm-up run, which takes the compile and the first run's one-time
+costs; a threshold on its first call), printed beside the constant the rule uses and their
 ratio.  The rule only orders two costs that differ by 10x or more, so a ratio within about 2 of 1
 keeps its choices.  Usage: python benchmarks/bench_tiers.py [--json FILE]"""
 from __future__ import annotations
@@ -35,11 +36,11 @@ import json, sys, time
 from phonation_sweep.physics.presets import get_preset
 from phonation_sweep.solvers.simulate import simulate
 from phonation_sweep.solvers.threshold import find_threshold
-overrides, what, kw, duration, warm = json.loads(sys.argv[1])
+overrides, what, kw, duration = json.loads(sys.argv[1])
 p = get_preset("sidlof2005").with_overrides(overrides)
 def work(d):
     return find_threshold(p, **kw) if what == "threshold" else simulate(p, duration=d, **kw)
-if warm:
+if what == "simulate":      # the first run's one-time costs (the compile, xarray's first Dataset)
     work(0.001)
 c = time.process_time()
 work(duration)
@@ -52,7 +53,7 @@ def measure(name: str, jit: str) -> float:
     """CPU s of workload ``name``'s work in a fresh process of tier ``jit`` (on/off)."""
     overrides, what, kw, _ = WORKLOADS[name]
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg", PHONATION_SWEEP_JIT=jit)
-    arg = json.dumps([overrides, what, kw, DURATION[jit], jit == "on"])
+    arg = json.dumps([overrides, what, kw, DURATION[jit]])
     out = subprocess.run([sys.executable, "-c", _CHILD, arg], cwd=ROOT, env=env, capture_output=True,
                          text=True, check=True, timeout=3600)
     return float(out.stdout.strip().splitlines()[-1])

@@ -50,11 +50,15 @@ def _run_json(args, timeout=7200):
         return json.loads(out.read_text())
 
 
-def _cpu_of(cmd, env) -> float:
-    """CPU seconds (user + system) of a child process."""
+def _cpu_of(cmd, env, stderr=None) -> float:
+    """CPU seconds (user + system) of a child process (its stderr appended to the list ``stderr``
+    if one is given)."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    subprocess.run(cmd, cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL, timeout=1800)
+    run = subprocess.run(cmd, cwd=ROOT, env=env, check=True, stdout=subprocess.DEVNULL, timeout=1800,
+                         stderr=subprocess.PIPE if stderr is not None else None, text=True)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if stderr is not None:
+        stderr.append(run.stderr)
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
@@ -85,15 +89,18 @@ def startup() -> dict:
         out["compile_on"] = _cpu_of([*th, "--jit", "on"], env)
         out["warm_on"] = min(_cpu_of([*th, "--jit", "on"], env) for _ in range(2))
 
-    def simulate(duration, jit, cache):
+    def simulate(duration, jit, cache, stderr=None):
         cmd = [sys.executable, "-m", "phonation_sweep", "simulate", "--U0", "2.8", "--duration", str(duration),
                "--out", str(Path(cache) / "sim.nc"), "--jit", jit]
-        return _cpu_of(cmd, _startup_env(cache))
+        return _cpu_of(cmd, _startup_env(cache), stderr)
 
+    said = []
     for key, duration, jit in (("cold_simulate", 0.01, "auto"), ("seed_auto", 0.2, "auto"),
                                ("seed_off", 0.2, "off"), ("seed_on", 0.2, "on")):
         with tempfile.TemporaryDirectory() as cache:
-            out[key] = simulate(duration, jit, cache)
+            out[key] = simulate(duration, jit, cache, said if key == "seed_auto" else None)
+    # the tier auto ran: its stderr line says interpreted, the compiled cold path says compiling
+    out["seed_auto_tier"] = "interpreted" if "solver interpreted" in said[0] else "compiled"
     return out
 
 
@@ -130,9 +137,10 @@ def render(th: dict, sw: dict, st: dict, loads: list[float]) -> str:
          ISSUE_TODAY["cold_simulate"], f"{st['cold_simulate']:.1f} s", "<= 12 s", _met(st["cold_simulate"] <= 12)),
         ("warm `threshold --json` (CPU, --jit auto)", ISSUE_TODAY["warm_threshold"],
          f"{st['warm']:.2f} s", "<= 0.5 s", _met(st["warm"] <= 0.5)),
-        ("cold `simulate --duration 0.2` (`make seed`): auto; interpreted; compiled (CPU)", "",
-         f"{st['seed_auto']:.1f}; {st['seed_off']:.1f}; {st['seed_on']:.1f} s",
-         "auto within 15 % of the cheaper tier", _met(st["seed_auto"] <= 1.15 * min(st["seed_off"], st["seed_on"]))),
+        ("cold `simulate --duration 0.2` (`make seed`): auto (the tier it ran); interpreted; compiled (CPU)", "",
+         f"{st['seed_auto']:.1f} ({st['seed_auto_tier']}); {st['seed_off']:.1f}; {st['seed_on']:.1f} s",
+         "auto runs the cheaper tier", _met(st["seed_off" if st["seed_auto_tier"] == "interpreted" else "seed_on"]
+                                           <= min(st["seed_off"], st["seed_on"]))),
         ("the compiled tier's own cold compile: `threshold --json --jit on`, empty cache; then warm (CPU)",
          ISSUE_TODAY["cold_threshold"], f"{st['compile_on']:.1f} s; {st['warm_on']:.2f} s", "", ""),
         (f"U0_crit, {g['n']} x {g['n']} eta x gap grid: largest relative difference", "", f"{g['max_rel_diff_U0_crit']:.1e}",

@@ -243,3 +243,15 @@ def test_the_command_line_runs_a_threshold_interpreted_without_numba_and_gives_t
     assert "numpy" in imported and not [m for m in imported if m.split(".")[0] in ("numba", "llvmlite")]
     assert main(["threshold", "--json", "--criticality", "none"]) == 0      # this process: compiled
     assert run.stdout == capsys.readouterr().out
+
+
+def test_the_command_line_imports_no_kernel_before_it_decides():
+    """The decision is made in ``main`` after parsing: importing the command line and building its
+    parser must not have imported a kernel module (which would fix the tier first)."""
+    code = ("import sys\nfrom phonation_sweep.cli.main import build_parser\nbuild_parser()\n"
+            "from phonation_sweep.physics import kernel\n"
+            "print(kernel._compiled, sorted(m for m in sys.modules if m.startswith('phonation_sweep.solvers')))")
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    assert out.strip() == "None []"
