@@ -9,7 +9,7 @@ import performance_report  # noqa: E402
 import search_statistics  # noqa: E402
 
 
-def _inputs(ms_now, wall_two, cold):
+def _inputs(ms_now, wall_two, cold, seed_tier="interpreted"):
     grid = {"n": 4, "max_rel_diff_U0_crit": 1e-5, "kind_agreement": 1.0, "kind_mismatch": []}
     th = {"grid": grid, "default_study": None, "preset_none": {"ms_today": 5.0, "ms_fast": 1.0},
           "preset_lyapunov": {"ms_today": 9.0, "ms_fast": 4.0}}
@@ -17,7 +17,8 @@ def _inputs(ms_now, wall_two, cold):
           "ms_cpu_serial": 2.0, "ms_cpu_one": 2.1, "ms_cpu_two": 2.2, "chunk_size": 4,
           "today": {"points": 16, "chunk_size": 4, "ms_cpu_today": 6.0, "ms_cpu_now": ms_now,
                     "ms_run_today": 7.0, "ms_run_now": 3.0}}
-    st = {"cold": cold, "warm": 0.4, "cold_simulate": 11.0}
+    st = {"cold": cold, "warm": 0.4, "cold_simulate": 11.0, "compile_on": 40.0, "warm_on": 1.5,
+          "seed_auto": 15.0, "seed_off": 14.0, "seed_on": 50.0, "seed_auto_tier": seed_tier}
     return th, sw, st, [1.0, 2.0]
 
 
@@ -31,6 +32,10 @@ def test_performance_verdict_follows_the_numbers():
     verdict = next(line for line in again.splitlines() if line.startswith("Goals not met"))
     assert "threshold per point inside a sweep" in verdict.split("Goals met:")[0]
     assert "16-point threshold map" in verdict.split("Goals met:")[1]
+    assert "auto (the tier it ran)" in verdict.split("Goals met:")[1]     # auto ran the cheaper tier
+    wrong = performance_report.render(*_inputs(ms_now=0.6, wall_two=9.0, cold=9.0, seed_tier="compiled"))
+    verdict = next(line for line in wrong.splitlines() if line.startswith("Goals not met"))
+    assert "auto (the tier it ran)" in verdict.split("Goals met:")[0]
 
 
 def test_search_cost_block_is_made_of_the_counts():
