@@ -29,6 +29,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from ..physics.families import is_family
 from ..physics.kernel import ENV, JIT_CHOICES, choose_tier, jit_setting
 
 #: CPU s of compiling a command's kernels with an empty cache (threshold 37-45 s, simulate about
@@ -67,8 +68,7 @@ def estimate(args, params) -> tuple[float, float, str] | None:
     command = getattr(args, "command", None)
     if command == "params":
         return 0.0, 0.0, ""
-    family = getattr(params, "family", None)
-    if family is not None or command not in ("threshold", "simulate"):
+    if is_family(params) or command not in ("threshold", "simulate"):
         return None
     inlet = params.airways.inlet
     if command == "threshold":
