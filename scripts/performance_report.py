@@ -8,10 +8,8 @@ Runs, each in its own process so that nothing is warm that should not be:
   the grids, today's (reference) search beside the fast one;
 * ``benchmarks/bench_sweep.py --points P``: a P-point threshold map serial, on 1 and on 2 worker
   processes, and today's per-point method on a smaller map;
-* the start-up (:func:`startup`): ``phonation-sweep threshold --json`` cold (an empty
-  ``NUMBA_CACHE_DIR``) and warm, ``simulate --U0 2.8 --duration 0.01`` cold, all with the default
-  tier rule (``--jit auto``); ``simulate --duration 0.2`` cold with auto and in each tier; the
-  compiled tier's own cold compile (``--jit on``), all CPU s.
+* ``phonation-sweep threshold --json`` cold (an empty ``NUMBA_CACHE_DIR``) and warm (CPU s), and
+  ``simulate --U0 2.8 --duration 0.01`` cold on an empty cache of its own.
 and ``scripts/search_statistics.py`` (block ``search_cost``: the search's eigen-solves per point, the
 benchmark map's median U0_crit, the cost outside the search, a chunk's store write; several minutes).
 Prints the blocks; ``--write`` puts them into docs/performance.md.  Takes several minutes (the cold
