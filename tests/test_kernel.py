@@ -115,3 +115,98 @@ def test_by_address_caller_loaded_from_the_cache_finds_its_callee(tmp_path):
     assert [r.returncode for r in runs] == [0, 0], runs[-1].stderr
     assert runs[0].stdout.split() == ["6.0", "0", "0"]     # compiled
     assert runs[1].stdout.split() == ["6.0", "1", "1"]     # both loaded from the cache
+
+
+# -- lazy: compiled callers call the callee through a pointer and compile it on the first call
+
+@kernel(lazy=True, cache=False)
+def _lazy(y, k, out):
+    if k < 0:
+        raise ValueError("k must be >= 0")
+    for i in range(y.shape[0]):
+        out[i] = y[i] * k + 1.0
+
+
+@kernel(cache=False)
+def _lazy_caller(y, out, flag, k):
+    if flag:
+        _lazy(y, k, out)
+        return out[0] + out[-1]
+    return -1.0
+
+
+def test_lazy_callee_compiles_only_when_a_call_runs():
+    import numpy as np
+    import pytest
+    y, out = np.array([2.0, 3.0]), np.empty(2)
+    assert _lazy_caller(y, out, False, 2.0) == -1.0
+    assert len(_lazy_caller.overloads) == 1 and len(_lazy.overloads) == 0    # typed, not compiled
+    assert _lazy_caller(y, out, True, 2.0) == 5.0 + 7.0
+    assert list(out) == [5.0, 7.0]
+    (sig,) = _lazy.overloads
+    assert "Literal" not in str(sig)
+    (csig,) = _lazy_caller.signatures
+    assert "phonation_sweep.byaddr.test_kernel._lazy." in _lazy_caller.inspect_llvm(csig)
+    with pytest.raises(ValueError, match="k must be >= 0"):     # exceptions propagate
+        _lazy_caller(y, out, True, -1.0)
+    assert _lazy(y, 1.0, out) is None and list(out) == [3.0, 4.0]     # from Python: a dispatcher
+
+
+_LAZY_MODULE = '''
+from phonation_sweep.physics.kernel import kernel
+
+@kernel(lazy=True)
+def callee(y, out):
+    for i in range(y.shape[0]):
+        out[i] = 2.0 * y[i]
+
+@kernel
+def caller(y, out, flag):
+    if flag:
+        callee(y, out)
+    return out.sum()
+'''
+
+
+def test_lazy_caller_loaded_from_the_cache_compiles_its_callee_on_first_call(tmp_path):
+    """A cached caller publishes its callee's cell before loading (numba's reload_init hook) and
+    still compiles or loads nothing of the callee until the branch runs."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    (tmp_path / "lazy_mod.py").write_text(_LAZY_MODULE)
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
+           "PYTHONPATH": os.pathsep.join([str(tmp_path), str(Path(__file__).resolve().parents[1])])}
+    code = ("import numpy as np, lazy_mod as m; y = np.arange(3.0); o = np.zeros(3); f = {}; "
+            "print(m.caller(y, o, False), len(m.callee.overloads), m.caller(y, o, f), "
+            "m.caller.stats.cache_hits.total(), m.callee.stats.cache_hits.total())")
+    runs = [subprocess.run([sys.executable, "-c", code.format(flag)], env=env, capture_output=True, text=True,
+                           timeout=300) for flag in ("False", "True", "True")]
+    assert [r.returncode for r in runs] == [0, 0, 0], runs[-1].stderr
+    assert runs[0].stdout.split() == ["0.0", "0", "0.0", "0", "0"]     # caller compiled, callee never
+    assert runs[1].stdout.split() == ["0.0", "0", "6.0", "1", "0"]     # callee compiled on first call
+    assert runs[2].stdout.split() == ["0.0", "0", "6.0", "1", "1"]     # both loaded from the cache
+
+
+@kernel(lazy="Tuple((float64, int64))", cache=False)
+def _lazy_pair(y, k):
+    return y[0] * k, 3      # the literal 3 is returned as the declared int64
+
+
+@kernel(cache=False)
+def _pair_caller(y, flag):
+    if flag:
+        a, b = _lazy_pair(y, 2.0)
+        return a + b
+    return -1.0
+
+
+def test_lazy_callee_returns_its_declared_type():
+    import numpy as np
+    y = np.array([1.5, 0.0])
+    assert _pair_caller(y, False) == -1.0 and len(_lazy_pair.overloads) == 0
+    assert _pair_caller(y, True) == 6.0
+    (cres,) = _lazy_pair.overloads.values()
+    assert str(cres.signature.return_type) == "Tuple(float64, int64)"

@@ -349,6 +349,15 @@ def aero_forces(V1, V2, Vd1, Vd2, Qin, Qin_dot, P_static, phase, fl, x, a_rest, 
         res[R_FQ + 1] = -h * Fq2
 
 
+@kernel(lazy=True)
+def aero_forces_q(V1, V2, Vd1, Vd2, Qin, Qin_dot, P_static, phase, fl, x, a_rest, phi, Phi, c, res, Hbuf, pbuf):
+    """``aero_forces`` with the Q_in' parts (``qparts`` True), for the airway inlets' solvers.
+
+    Lazy (``kernel_lazy.py``): a compiled caller compiles it on the first call that runs, so a
+    command on the flow inlet never compiles this second specialisation of the flow."""
+    aero_forces(V1, V2, Vd1, Vd2, Qin, Qin_dot, P_static, phase, fl, x, a_rest, phi, Phi, c, res, Hbuf, pbuf, True)
+
+
 def steady_pressure_eq6(geometry, fluid, U0: float, V=(0.0, 0.0), x=None, slip: float = 0.0) -> np.ndarray:
     """Reference steady pressure of eq. (6) [Pa] at the points ``x`` (default: the grid).
 

@@ -267,7 +267,15 @@ def make_grid(L0, L, L2, x_peak, n_body, refine):
     k = _linspace(x, k, 0.0, L, n_body + 1)
     k = _linspace(x, k, L, L + L2, n2)
     _linspace(x, k, lo, hi, n3)
-    x.sort()
+    # insertion sort: the pieces are sorted runs, so it moves only the refined window's nodes;
+    # the same array as ``x.sort()``, whose quicksort costs numba about 2 CPU s to compile
+    for i in range(1, x.shape[0]):
+        v = x[i]
+        j = i - 1
+        while j >= 0 and x[j] > v:
+            x[j + 1] = x[j]
+            j -= 1
+        x[j + 1] = v
     out = np.empty_like(x)
     out[0] = x[0]
     m = 1

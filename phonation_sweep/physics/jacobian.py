@@ -299,7 +299,7 @@ def derived_for(fl, aw):
     return aw[0] == 0.0 and int(fl[FL_VISC]) < 2 and fl[FL_RSUPRA] == 0.0 and fl[FL_LSUPRA] == 0.0
 
 
-@kernel
+@kernel(by_address=True)
 def rate_jacobian(y, P_static, fl, x, phi, Phi, c, M, B, K, ct, aw, res, Hbuf, dy, Qin, Qin_dot, J):
     """J = d(dy/dt)/dy (4 x 4) of the flow inlet at the state ``y``, right after ``model.derivative``
     was called there with the same drive (``Qin``, ``Qin_dot`` [m^2/s, m^2/s^2], ``P_static`` [Pa])

@@ -39,16 +39,22 @@ from numba.core import cgutils
 from numba.core.imputils import impl_ret_new_ref
 from numba.core.registry import CPUDispatcher
 
+from .kernel_lazy import LazyCalls
+
 
 class _OneSpecialisation(CPUDispatcher):
     """A CPU dispatcher that types calls from compiled code with unliteral arguments."""
 
     _literal_positions: frozenset = frozenset()
 
+    def _unliteral_args(self, args, kws):
+        """(pysig, argument types) of a call from compiled code: literal values dropped except at
+        the literal positions."""
+        pysig, args = self._compiler.fold_argument_types(args, kws)
+        return pysig, tuple(a if i in self._literal_positions else types.unliteral(a) for i, a in enumerate(args))
+
     def get_call_template(self, args, kws):
-        _, args = self._compiler.fold_argument_types(args, kws)
-        args = tuple(a if i in self._literal_positions else types.unliteral(a) for i, a in enumerate(args))
-        return super().get_call_template(args, {})
+        return super().get_call_template(self._unliteral_args(args, kws)[1], {})
 
 
 def _symbol(py_func, args) -> str:
@@ -108,18 +114,30 @@ class _ByAddress(_OneSpecialisation):
             _publish(self, cres)
 
 
+class _Lazy(LazyCalls, _OneSpecialisation):
+    """``_OneSpecialisation`` whose compiled callers call it through a pointer and compile it on
+    the first call that runs (``kernel_lazy.py``)."""
+
+    def _symbol_of(self, args) -> str:
+        return _symbol(self.py_func, args)
+
+
 def kernel(func=None, *, literal: tuple[str, ...] = (), cache: bool = True, by_address: bool = False,
-           **options):
+           lazy: bool | str = False, **options):
     """``@kernel`` or ``@kernel(literal=("flag",), by_address=True, inline=...)``:
     ``njit(cache=True, **options)`` with one specialisation per non-literal argument type, called
-    by address from compiled callers if ``by_address`` (the module docstring)."""
+    by address from compiled callers if ``by_address`` (the module docstring), or through a
+    pointer and compiled on the first call that runs if ``lazy`` (``kernel_lazy.py``; True for a
+    function that returns nothing, else its numba return type, e.g. ``"UniTuple(float64, 2)"``)."""
     def wrap(f):
         if config.DISABLE_JIT:
             return f
         positions = frozenset(i for i, name in enumerate(inspect.signature(f).parameters) if name in literal)
-        cls = _ByAddress if by_address else _OneSpecialisation
+        cls = _Lazy if lazy else _ByAddress if by_address else _OneSpecialisation
         disp = cls(py_func=f, locals={}, targetoptions={"nopython": True, **options})
         disp._literal_positions = positions
+        if lazy:
+            disp._restype_spec = "none" if lazy is True else lazy
         if cache:
             disp.enable_caching()
         return disp

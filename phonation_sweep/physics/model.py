@@ -21,7 +21,7 @@ from . import flow
 from .contact import CONTACT_LAW_CODES, contact_constants, force_and_stress
 from .flow import (FL_ETA, FL_GC, FL_H, FL_KPOIS, FL_LSUPRA, FL_NU, FL_RHO, FL_RSUPRA, FL_SIZE, FL_STATIC,
                    FL_VISC, R_DPDQ, R_F0, R_FA, R_FQ, R_G, R_OPEN, R_PFS0, R_PFSA, R_PFSQ, R_PSUB0, R_PSUBA,
-                   R_PSUBQ, R_XMIN, VISCOUS_CODES, aero_forces)
+                   R_PSUBQ, R_XMIN, VISCOUS_CODES, aero_forces, aero_forces_q)
 from .geometry import GC_A1, GC_A2, GC_L1, GC_XJ, ChannelGeometry, FoldShape, basis_integral
 from .params import ModelParams
 from .structure import Structure
@@ -70,7 +70,7 @@ def derivative(y, Qin, Qin_dot, P_static, phase, fl, x, a_rest, phi, Phi, c, M, 
                     False)
     else:
         P_closed = y[5] if inlet == 1 else P_static
-        aero_forces(V1, V2, Vd1, Vd2, y[4], 0.0, P_closed, phase, fl, x, a_rest, phi, Phi, c, res, Hbuf, pbuf, True)
+        aero_forces_q(V1, V2, Vd1, Vd2, y[4], 0.0, P_closed, phase, fl, x, a_rest, phi, Phi, c, res, Hbuf, pbuf)
     g = res[R_G]
     xc = res[R_XMIN]
     delta = -g if g < 0.0 else 0.0
