@@ -81,40 +81,48 @@ def test_by_address_calls_propagate_exceptions():
         negative(np.ones(2), np.empty(2))
 
 
+#: a callee and a compiled caller, the callee's decorator options to format in
 _CACHED_MODULE = '''
-import numpy as np
 from phonation_sweep.physics.kernel import kernel
 
-@kernel(by_address=True)
+@kernel({})
 def callee(y, out):
     for i in range(y.shape[0]):
         out[i] = 2.0 * y[i]
 
 @kernel
-def caller(y, out):
-    callee(y, out)
+def caller(y, out, flag):
+    if flag:
+        callee(y, out)
     return out.sum()
 '''
 
 
-def test_by_address_caller_loaded_from_the_cache_finds_its_callee(tmp_path):
-    """A caller loaded from numba's cache in a fresh process publishes its callee first (numba's
-    reload_init hook), whether or not the callee was used before."""
+def _fresh_processes(tmp_path, name, source, codes):
+    """Run each of ``codes`` in a fresh Python process, one after the other, with the module
+    ``name`` (``source``) importable and one numba cache directory; their stdout split in words."""
     import os
     import subprocess
     import sys
     from pathlib import Path
 
-    (tmp_path / "byaddr_mod.py").write_text(_CACHED_MODULE)
+    (tmp_path / f"{name}.py").write_text(source)
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
            "PYTHONPATH": os.pathsep.join([str(tmp_path), str(Path(__file__).resolve().parents[1])])}
+    runs = [subprocess.run([sys.executable, "-c", c], env=env, capture_output=True, text=True, timeout=300)
+            for c in codes]
+    assert [r.returncode for r in runs] == [0] * len(codes), runs[-1].stderr
+    return [r.stdout.split() for r in runs]
+
+
+def test_by_address_caller_loaded_from_the_cache_finds_its_callee(tmp_path):
+    """A caller loaded from numba's cache in a fresh process publishes its callee first (numba's
+    reload_init hook), whether or not the callee was used before."""
     code = ("import numpy as np, byaddr_mod as m; y = np.arange(3.0); o = np.empty(3); "
-            "print(m.caller(y, o), m.caller.stats.cache_hits.total(), m.callee.stats.cache_hits.total())")
-    runs = [subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300)
-            for _ in range(2)]
-    assert [r.returncode for r in runs] == [0, 0], runs[-1].stderr
-    assert runs[0].stdout.split() == ["6.0", "0", "0"]     # compiled
-    assert runs[1].stdout.split() == ["6.0", "1", "1"]     # both loaded from the cache
+            "print(m.caller(y, o, True), m.caller.stats.cache_hits.total(), m.callee.stats.cache_hits.total())")
+    runs = _fresh_processes(tmp_path, "byaddr_mod", _CACHED_MODULE.format("by_address=True"), [code, code])
+    assert runs[0] == ["6.0", "0", "0"]     # compiled
+    assert runs[1] == ["6.0", "1", "1"]     # both loaded from the cache
 
 
 # -- lazy: compiled callers call the callee through a pointer and compile it on the first call
@@ -123,8 +131,10 @@ def test_by_address_caller_loaded_from_the_cache_finds_its_callee(tmp_path):
 def _lazy(y, k, out):
     if k < 0:
         raise ValueError("k must be >= 0")
-    for i in range(y.shape[0]):
-        out[i] = y[i] * k + 1.0
+    n = y.shape[0]
+    while n > 0:
+        n -= 1
+        out[n] = 1.0 + k * y[n]
 
 
 @kernel(cache=False)
@@ -152,42 +162,17 @@ def test_lazy_callee_compiles_only_when_a_call_runs():
     assert _lazy(y, 1.0, out) is None and list(out) == [3.0, 4.0]     # from Python: a dispatcher
 
 
-_LAZY_MODULE = '''
-from phonation_sweep.physics.kernel import kernel
-
-@kernel(lazy=True)
-def callee(y, out):
-    for i in range(y.shape[0]):
-        out[i] = 2.0 * y[i]
-
-@kernel
-def caller(y, out, flag):
-    if flag:
-        callee(y, out)
-    return out.sum()
-'''
-
-
 def test_lazy_caller_loaded_from_the_cache_compiles_its_callee_on_first_call(tmp_path):
     """A cached caller publishes its callee's cell before loading (numba's reload_init hook) and
     still compiles or loads nothing of the callee until the branch runs."""
-    import os
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    (tmp_path / "lazy_mod.py").write_text(_LAZY_MODULE)
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"),
-           "PYTHONPATH": os.pathsep.join([str(tmp_path), str(Path(__file__).resolve().parents[1])])}
     code = ("import numpy as np, lazy_mod as m; y = np.arange(3.0); o = np.zeros(3); f = {}; "
             "print(m.caller(y, o, False), len(m.callee.overloads), m.caller(y, o, f), "
             "m.caller.stats.cache_hits.total(), m.callee.stats.cache_hits.total())")
-    runs = [subprocess.run([sys.executable, "-c", code.format(flag)], env=env, capture_output=True, text=True,
-                           timeout=300) for flag in ("False", "True", "True")]
-    assert [r.returncode for r in runs] == [0, 0, 0], runs[-1].stderr
-    assert runs[0].stdout.split() == ["0.0", "0", "0.0", "0", "0"]     # caller compiled, callee never
-    assert runs[1].stdout.split() == ["0.0", "0", "6.0", "1", "0"]     # callee compiled on first call
-    assert runs[2].stdout.split() == ["0.0", "0", "6.0", "1", "1"]     # both loaded from the cache
+    runs = _fresh_processes(tmp_path, "lazy_mod", _CACHED_MODULE.format("lazy=True"),
+                            [code.format(f) for f in ("False", "True", "True")])
+    assert runs[0] == ["0.0", "0", "0.0", "0", "0"]     # caller compiled, callee never
+    assert runs[1] == ["0.0", "0", "6.0", "1", "0"]     # callee compiled on first call
+    assert runs[2] == ["0.0", "0", "6.0", "1", "1"]     # both loaded from the cache
 
 
 @kernel(lazy="Tuple((float64, int64))", cache=False)

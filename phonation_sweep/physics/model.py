@@ -47,7 +47,7 @@ D_PFS = flow.R_SIZE + 5     # pressure at the separation point p_FS [Pa]
 D_SIZE = flow.R_SIZE + 6
 
 
-@kernel
+@kernel(inline="always")
 def derivative(y, Qin, Qin_dot, P_static, phase, fl, x, a_rest, phi, Phi, c, M, B, K, ct, aw, res, Hbuf, pbuf,
                dy):
     """dy/dt of M V'' + B V' + K V = Q_aero + Q_contact (and the airway states); fills ``res``
@@ -159,10 +159,11 @@ def evaluate(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, dy):
     fl, x, a_rest, phi, Phi, c, M, B, K, ct, aw = m
     U0 = U0a + U0rate * t
     if aw[AW_INLET] == 2:
-        derivative(y, 0.0, 0.0, U0, phase, fl, x, a_rest, phi, Phi, c, M, B, K, ct, aw, res, Hbuf, pbuf, dy)
+        Qin, Qin_dot, P_static = 0.0, 0.0, U0
     else:
-        derivative(y, U0 * QF, U0rate * QF, ps2 * U0 * U0 + ps1 * U0, phase,
-                   fl, x, a_rest, phi, Phi, c, M, B, K, ct, aw, res, Hbuf, pbuf, dy)
+        Qin, Qin_dot, P_static = U0 * QF, U0rate * QF, ps2 * U0 * U0 + ps1 * U0
+    # one call site: ``derivative`` is inlined at numba's IR level (typed and compiled once, here)
+    derivative(y, Qin, Qin_dot, P_static, phase, fl, x, a_rest, phi, Phi, c, M, B, K, ct, aw, res, Hbuf, pbuf, dy)
 
 
 @kernel

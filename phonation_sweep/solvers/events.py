@@ -30,7 +30,7 @@ def events(g_old, g_new, gc, phase):
     return e
 
 
-@kernel(by_address=True)
+@kernel(lazy="Tuple((float64, int64, int64))")
 def locate_event(stiff, y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, k1, k2, k3, k4, p1, f0, J, p0,
                  W, piv, K, fi, tmp, ytry, dwtry, ynew, dw, g_old, gc, c, event_tol, ev):
     """Bisect a step of size h from (t, y) that ends with the events ``ev``: a Rosenbrock-W step

@@ -70,7 +70,7 @@ def work_arrays(ns):
     return np.zeros((ns, ns)), np.zeros((ns, ns)), np.zeros(ns, dtype=np.int64), np.zeros((4, ns))
 
 
-@kernel(by_address=True)
+@kernel(lazy=True)
 def prepare(y, t, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, ytmp, ftmp, p0, f0_ready, j0, j1):
     """The rate f0 = f(y), the powers p0 (aero, damping) at y and the forward-difference Jacobian J
     in its columns j0 <= j < j1, the other columns zero (with ``f0_ready`` f0 and p0 are given: the
@@ -153,7 +153,7 @@ def _stage(y, t, h, J, W, piv, K, i, a1, a2, a3, g1, g2, g3, ci, args, res, Hbuf
     return pa, pd
 
 
-@kernel(by_address=True)
+@kernel(lazy=True)
 def w_step(y, t, h, U0a, U0rate, QF, ps2, ps1, phase, m, res, Hbuf, pbuf, f0, J, p0, W, piv, K, tmp, fi,
            out, dw):
     """One ROS34PW2 step of size h from (t, y) with the rate f0, powers p0 and Jacobian J at y
