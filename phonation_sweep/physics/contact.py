@@ -52,8 +52,10 @@ from .kernel import kernel
 #: contact laws and their code in the kernels' contact vector
 CONTACT_LAW_CODES = {"hertz_sphere": 0, "hertz_cylinder": 1, "collision_spring": 2}
 
+# the laws below are inlined at numba's IR level into ``force_and_stress`` (one compilation
+# instead of six for the model's right-hand side; called from Python each compiles on its own)
 
-@kernel
+@kernel(inline="always")
 def hertz_force(delta, kH):
     """Impact force F_H = kH delta^1.5 [N] for a penetration delta [m] (0 if delta <= 0)."""
     if delta <= 0.0:
@@ -61,7 +63,7 @@ def hertz_force(delta, kH):
     return kH * delta * math.sqrt(delta)
 
 
-@kernel
+@kernel(inline="always")
 def contact_stress(delta, E_star, radius):
     """Peak Hertz contact stress of the point contact (2 E*/pi) sqrt(delta/r) [Pa] (0 if delta <= 0)."""
     if delta <= 0.0 or radius <= 0.0:
@@ -69,7 +71,7 @@ def contact_stress(delta, E_star, radius):
     return 2.0 * E_star / math.pi * math.sqrt(delta / radius)
 
 
-@kernel
+@kernel(inline="always")
 def line_force(delta, E_star, depth):
     """Line-contact force (pi/4) E* h delta [N] over the depth h [m] (0 if delta <= 0)."""
     if delta <= 0.0:
@@ -77,7 +79,7 @@ def line_force(delta, E_star, depth):
     return 0.25 * math.pi * E_star * depth * delta
 
 
-@kernel
+@kernel(inline="always")
 def line_stress(delta, E_star, radius):
     """Peak pressure of the line contact sqrt(P E*/(pi r)) = (E*/2) sqrt(delta/r) [Pa]."""
     if delta <= 0.0 or radius <= 0.0:
@@ -85,7 +87,7 @@ def line_stress(delta, E_star, radius):
     return 0.5 * E_star * math.sqrt(delta / radius)
 
 
-@kernel
+@kernel(inline="always")
 def spring_force_and_stress(delta, k_col, depth, radius):
     """Collision spring: F = k_col delta [N] and the peak 2 F / (pi h sqrt(r delta)) [Pa] of the
     elliptical pressure over the contact width (0, 0 if delta <= 0)."""
