@@ -83,16 +83,18 @@ def is_compiled() -> bool:
 
 
 def kernel(func=None, *, literal: tuple[str, ...] = (), cache: bool = True, by_address: bool = False,
-           **options):
+           lazy: bool | str = False, **options):
     """``@kernel`` or ``@kernel(literal=("flag",), by_address=True, inline=...)``:
     ``njit(cache=True, **options)`` with one specialisation per non-literal argument type, called
-    by address from compiled callers if ``by_address`` (the module docstring); in the interpreted
-    tier the function itself."""
+    by address from compiled callers if ``by_address`` (the module docstring), or through a
+    pointer and compiled on the first call that runs if ``lazy`` (``kernel_lazy.py``; True for a
+    function that returns nothing, else its numba return type, e.g. ``"UniTuple(float64, 2)"``);
+    in the interpreted tier the function itself."""
     def wrap(f):
         if not is_compiled():
             return f
         from .kernel_jit import dispatcher
-        return dispatcher(f, literal, cache, by_address, options)
+        return dispatcher(f, literal, cache, by_address, options, lazy)
 
     return wrap if func is None else wrap(func)
 

@@ -4,7 +4,7 @@ runs compiled, so the interpreted tier never imports numba.
 ``_OneSpecialisation`` drops literal argument types before numba looks for or compiles an overload
 (one specialisation per kernel); ``_ByAddress`` also publishes each overload under a stable symbol
 that compiled callers call instead of linking the callee (``physics/kernel.py``'s docstring says why
-and what it costs).
+and what it costs); ``_Lazy`` is compiled on the first call that runs (``kernel_lazy.py``).
 """
 from __future__ import annotations
 
@@ -19,16 +19,22 @@ from numba.core import cgutils
 from numba.core.imputils import impl_ret_new_ref
 from numba.core.registry import CPUDispatcher
 
+from .kernel_lazy import LazyCalls
+
 
 class _OneSpecialisation(CPUDispatcher):
     """A CPU dispatcher that types calls from compiled code with unliteral arguments."""
 
     _literal_positions: frozenset = frozenset()
 
+    def _unliteral_args(self, args, kws):
+        """(pysig, argument types) of a call from compiled code: literal values dropped except at
+        the literal positions."""
+        pysig, args = self._compiler.fold_argument_types(args, kws)
+        return pysig, tuple(a if i in self._literal_positions else types.unliteral(a) for i, a in enumerate(args))
+
     def get_call_template(self, args, kws):
-        _, args = self._compiler.fold_argument_types(args, kws)
-        args = tuple(a if i in self._literal_positions else types.unliteral(a) for i, a in enumerate(args))
-        return super().get_call_template(args, {})
+        return super().get_call_template(self._unliteral_args(args, kws)[1], {})
 
 
 def _symbol(py_func, args) -> str:
@@ -88,7 +94,16 @@ class _ByAddress(_OneSpecialisation):
             _publish(self, cres)
 
 
-def dispatcher(f, literal: tuple[str, ...], cache: bool, by_address: bool, options: dict):
+class _Lazy(LazyCalls, _OneSpecialisation):
+    """``_OneSpecialisation`` whose compiled callers call it through a pointer and compile it on
+    the first call that runs (``kernel_lazy.py``)."""
+
+    def _symbol_of(self, args) -> str:
+        return _symbol(self.py_func, args)
+
+
+def dispatcher(f, literal: tuple[str, ...], cache: bool, by_address: bool, options: dict,
+               lazy: bool | str = False):
     """The compiled kernel of ``f`` (``kernel``'s arguments); ``f`` itself under NUMBA_DISABLE_JIT."""
     if config.DISABLE_JIT:
         return f
@@ -96,9 +111,11 @@ def dispatcher(f, literal: tuple[str, ...], cache: bool, by_address: bool, optio
         # inlined at numba's IR level: no dispatch of its own, so a plain njit
         return njit(cache=cache, **options)(f)
     positions = frozenset(i for i, name in enumerate(inspect.signature(f).parameters) if name in literal)
-    cls = _ByAddress if by_address else _OneSpecialisation
+    cls = _Lazy if lazy else _ByAddress if by_address else _OneSpecialisation
     disp = cls(py_func=f, locals={}, targetoptions={"nopython": True, **options})
     disp._literal_positions = positions
+    if lazy:
+        disp._restype_spec = "none" if lazy is True else lazy
     if cache:
         disp.enable_caching()
     return disp
