@@ -86,7 +86,7 @@ def test_newton_with_the_analytic_jacobian_equals_newton():
     for U, start in ((0.5, (0.0, 0.0)), (1.9, (0.0, 0.0)), (2.2, (0.0, 0.0))):
         W = _equilibrium(U, *start, model.flow_factor, sc[0], sc[1], m, res, Hbuf, pbuf)
         J = np.empty((4, 4))
-        E = _equilibrium_exact(U, *start, model.flow_factor, sc[0], sc[1], m, res, Hbuf, pbuf, J)
+        E = _equilibrium_exact(U, *start, model.flow_factor, sc[0], sc[1], m, res, Hbuf, pbuf, J, 1e-12)
         assert W[2] == E[2] == 0
         assert abs(W[0] - E[0]) <= 1e-10 * sc[0] and abs(W[1] - E[1]) <= 1e-10 * sc[1]
         Ja = _jacobian(U, E[0], E[1], model.flow_factor, sc, m, res, Hbuf, pbuf, ANALYTIC)

@@ -50,7 +50,7 @@ from numba import njit
 from ..physics.jacobian import derived_for, rate_jacobian
 from ..physics.kernel import kernel
 from ..physics.model import D_SIZE
-from .equilibrium import _equilibrium, _equilibrium_broyden, _equilibrium_exact, _rate
+from .equilibrium import _equilibrium, _equilibrium_broyden, _equilibrium_exact, _rate, _static_fold
 
 
 #: how ``_jacobian`` makes the state matrix: central differences (the reference search), forward
@@ -114,7 +114,9 @@ def _growth(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, J2, broyden, how_):
     both leave the state matrix of their last iterate, so none is made again), and ``J2`` is
     updated in place with this state matrix's block; whatever fails there is redone by
     ``_equilibrium``, so that a lost equilibrium is always the reference's verdict; ``broyden`` 2
-    as 1 without that redo (the caller redoes a failure from the reference's own start).
+    as 1 without that redo (the caller redoes a failure from the reference's own start); 3 (next to
+    a fold, ANALYTIC only) Newton with the analytic Jacobian alone, converged at a step below 1e-9
+    of the scales (rounding keeps the steps above 1e-12 there), no redo.
     ``broyden`` 0: ``_equilibrium`` (the reference search)."""
     exact = how_ == ANALYTIC and derived_for(m[0], m[10])
     how = FORWARD if how_ == ANALYTIC and not exact else how_
@@ -122,13 +124,14 @@ def _growth(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, J2, broyden, how_):
     filled = False          # J holds the state matrix already (from the equilibrium's last iterate)
     code = 1
     W1, W2 = V1, V2
-    if broyden != 0 and np.isfinite(J2[0, 0]):
+    if (broyden == 1 or broyden == 2) and np.isfinite(J2[0, 0]):
         W1, W2, code, filled = _equilibrium_broyden(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf, J2,
                                                     J, exact)
     if code != 0 and broyden != 0 and exact:
-        W1, W2, code = _equilibrium_exact(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf, J)
+        W1, W2, code = _equilibrium_exact(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf, J,
+                                          1e-9 if broyden == 3 else 1e-12)
         filled = code == 0
-    if code != 0 and broyden != 2:      # Newton of the reference: its verdict on a lost equilibrium
+    if code != 0 and broyden < 2:       # Newton of the reference: its verdict on a lost equilibrium
         W1, W2, code = _equilibrium(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf)
         filled = False
     V1, V2 = W1, W2
@@ -222,8 +225,52 @@ def _find_fast(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid, max_stride):
     res = np.zeros(D_SIZE)
     Hbuf = np.empty(n_grid)
     pbuf = np.empty((4, n_grid))
-    J2 = np.full((2, 2), np.nan)      # the last state matrix's block d(V'')/dV, for the equilibria
     fw = ANALYTIC                     # the state matrix: analytic (forward differences where not derived)
+    folds = derived_for(m[0], m[10])  # a lost equilibrium located as a fold (``_static_fold``: analytic)
+    for attempt in range(2):          # the second without folds, where the first's fold was not this branch's
+        J2 = np.full((2, 2), np.nan)  # the last state matrix's block d(V'')/dV, for the equilibria
+        out = _scan(U0_lo, U0_hi, step, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw, max_stride,
+                    folds and attempt == 0)
+        if out[0] >= 0:
+            break
+    return out
+
+
+@njit(cache=True, inline="always")
+def _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf):
+    """The fold of the static branch through (Va1, Va2) at ``a`` if ``_static_fold`` finds one
+    above ``a`` with the glottis open: (U_f, V1, V2); (inf, 0, 0) otherwise."""
+    Uf, Vf1, Vf2, code = _static_fold(a, Va1, Va2, H0, scales[0], scales[1], m, res, Hbuf, pbuf)
+    if code == 0 and Uf > a:
+        return Uf, Vf1, Vf2
+    return np.inf, 0.0, 0.0
+
+
+@njit(cache=True, inline="always")
+def _at_fold(a, sa, Va1, Va2, Uf, Vf1, Vf2, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw):
+    """The threshold at the fold U_f (equilibrium (Vf1, Vf2)) located above the stable lattice point
+    a (max Re lambda ``sa``, equilibrium (Va1, Va2)): (2, U_f, 0, Vf1, Vf2) where the branch is
+    still stable half a ``tol`` below the fold and its equilibrium there approaches (Vf1, Vf2) as
+    the square root of the distance to U_f (a fold's normal form; 4 times the ratio at a
+    allowed), i.e. the fold is this branch's; otherwise status -1 (the caller searches again
+    without locating folds)."""
+    c = Uf - 0.5 * tol
+    if c <= a:
+        return (2 if sa <= 0 else -1), Uf, 0.0, Vf1, Vf2
+    t = np.sqrt((Uf - c) / (Uf - a))
+    s, w, V1, V2, code = _growth(c, Vf1 + t * (Va1 - Vf1), Vf2 + t * (Va2 - Vf2), H0, scales, m, res, Hbuf, pbuf,
+                                 J2, 3, fw)
+    e_a = abs(Va1 - Vf1) / scales[0] + abs(Va2 - Vf2) / scales[1]
+    e_c = abs(V1 - Vf1) / scales[0] + abs(V2 - Vf2) / scales[1]
+    if code == 0 and s <= 0 and e_c <= 4.0 * t * e_a:
+        return 2, Uf, 0.0, Vf1, Vf2
+    return -1, Uf, 0.0, Vf1, Vf2
+
+
+@njit(cache=True, inline="always")
+def _scan(U0_lo, U0_hi, step, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw, max_stride, folds):
+    """The strided scan of ``_find_fast`` and what follows it; ``folds``: a lost equilibrium is
+    located as a fold of the static branch (status -1: such a fold was not this branch's)."""
     status, s, w, V1, V2 = _start(U0_lo, step, H0, scales, m, res, Hbuf, pbuf, J2, 1, fw)
     if status >= 0:
         return status, U0_lo, w, V1, V2
@@ -231,6 +278,9 @@ def _find_fast(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid, max_stride):
     Up, sp, Vp1, Vp2 = np.nan, np.nan, V1, V2     # the previous lattice point evaluated
     force_one = False
     U_lost = np.inf         # the lowest stride's end where the equilibrium was lost (a fold ahead)
+    Uf, Vf1, Vf2 = np.inf, 0.0, 0.0     # the fold located (``_static_fold``), inf: none
+    tried = False           # a fold was looked for (once per search)
+    Dp, Da = np.nan, J2[0, 0] * J2[1, 1] - J2[0, 1] * J2[1, 0]    # det of the static block at Up, a
     while a < U0_hi:
         # no slope yet, or max Re lambda falling: no crossing in sight, but a falling mode often
         # meets a rising one (coupled-mode flutter) soon after, so half the largest stride
@@ -240,6 +290,14 @@ def _find_fast(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid, max_stride):
                 Ur = a - sa * (a - Up) / (sa - sp)      # extrapolated crossing
                 k = max(int(min((Ur - a) / step, max_stride)), 1)
         force_one = False
+        if folds and not tried and k > 1 and 0 < Da < Dp:
+            # det of the static block falls as the square root of the distance to a fold (further
+            # away more slowly): where its extrapolation puts one within two such strides, locate
+            # it first (a stride past a fold fails only after Newton's 40 iterations)
+            if Da * Da * (a - Up) / (Dp * Dp - Da * Da) < 2 * k * step:
+                tried = True
+                Uf, Vf1, Vf2 = _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf)
+                U_lost = min(U_lost, Uf)
         b = a
         kk = 0          # lattice steps taken: never onto or past a point lost from a stride before
         for _ in range(k):
@@ -255,24 +313,35 @@ def _find_fast(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid, max_stride):
             g1, g2 = Va1 + f * (Va1 - Vp1), Va2 + f * (Va2 - Vp2)
         # a failure on a stride or from a predictor is redone below the reference's way
         redo = kk > 1 or g1 != Va1 or g2 != Va2
-        if b >= U_lost:
+        if b >= Uf:     # the first lattice point past the fold located: lost, no Newton there
+            sb, wb, Vb1, Vb2, code = np.nan, 0.0, Va1, Va2, 1
+        elif b >= U_lost:
             # lost from a stride's predictor before: one lattice step the reference's way at once
             sb, wb, Vb1, Vb2, code = _growth(b, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2, 0, fw)
         else:
             sb, wb, Vb1, Vb2, code = _growth(b, g1, g2, H0, scales, m, res, Hbuf, pbuf, J2, 2 if redo else 1, fw)
             if code != 0 and redo:
-                # redo the reference's way: one lattice step, continued from a's equilibrium
                 if kk > 1:
-                    force_one = True
-                    U_lost = b
+                    if code == 1 and folds and not tried:     # a fold inside the stride?
+                        tried = True
+                        Uf, Vf1, Vf2 = _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf)
+                    force_one = not Uf <= b
+                    U_lost = min(b, Uf)
                     continue
+                # redo the reference's way: one lattice step, continued from a's equilibrium
                 sb, wb, Vb1, Vb2, code = _growth(b, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2, 0, fw)
         if code != 0:
+            if code == 1 and folds and not tried:      # the reference's verdict: lost; where is the fold?
+                tried = True
+                Uf, Vf1, Vf2 = _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf)
+            if Uf <= b:
+                return _at_fold(a, sa, Va1, Va2, Uf, Vf1, Vf2, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw)
             return _bisect(a, b, Va1, Va2, code, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw)
         if sb > 0:
             return _refine(a, sa, Va1, Va2, b, sb, Vb1, Vb2, J2, step, tol, H0, scales, m, res, Hbuf, pbuf, fw)
         Up, sp, Vp1, Vp2 = a, sa, Va1, Va2
         a, sa, Va1, Va2 = b, sb, Vb1, Vb2
+        Dp, Da = Da, J2[0, 0] * J2[1, 1] - J2[0, 1] * J2[1, 0]
         if a >= U_lost:     # the equilibrium was there after all (a bad predictor): stride on
             U_lost = np.inf
     return 0, np.nan, 0.0, Va1, Va2
