@@ -7,10 +7,12 @@ On the map of ``benchmarks/shared.py`` (eta 1.2-4 x gap 0.1-0.6 mm, side x side 
 none), it measures:
 
 * the kinds of the points and their median U0_crit (the compiled fast search);
-* per point, the eigen-solves (calls of ``threshold_search._leading``, a 4x4 ``eigvals``) and the
+* per point, the eigen-solves (calls of ``threshold_search._leading``: the characteristic quartic or a 4x4
+  ``eigvals``) and the
   equilibria with their state matrices (calls of ``_growth``) of the fast and of the reference
   search, and the fast search's by phase (start, scan, regula falsi with the replayed bisection,
-  plain bisection where the equilibrium is lost or regula falsi stops early, the final point): counted in a child process with numba's
+  plain bisection where a closure loses the equilibrium or regula falsi stops early, the final point, the
+  check below a fold located): counted in a child process with numba's
   JIT disabled (``NUMBA_DISABLE_JIT=1``: the same algorithm run by the interpreter; its U0_crit is
   checked against the compiled one's);
 * CPU per point of the compiled search by kind, and what a point costs outside the search: the chunk
@@ -40,7 +42,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 #: the fast search's phases, by the kernel that calls ``_growth`` (the scan: ``_find_fast`` itself)
 PHASES = {"_start": "start", "_refine": "regula falsi and replayed bisection", "_bisect": "plain bisection",
-          "_conclude": "final point"}
+          "_conclude": "final point", "_at_fold": "fold check"}
 
 
 def _study(side: int):
@@ -204,6 +206,11 @@ def render(m: dict) -> str:
         names = ["start", "scan", *[v for v in PHASES.values() if v != "start"]]
         phase_text = ("  A flutter point's equilibrium solves in the fast search, by phase (median): " + ", ".join(
             f"{p} {_med([r['fast']['phases'].get(p, 0) for r in flutter])}" for p in names) + ".")
+    folds = [r for r, k in zip(rows, kinds) if k == "divergence"]
+    if folds:
+        names = ["start", "scan", *[v for v in PHASES.values() if v != "start"]]
+        phase_text += ("  A divergence point's, by phase (median): " + ", ".join(
+            f"{p} {_med([r['fast']['phases'].get(p, 0) for r in folds])}" for p in names) + ".")
     ratio = sum(r["fast"]["eig"] for r in rows) / sum(r["reference"]["eig"] for r in rows)
     c, n = m["count"]["side"], t["side"]
     lo, hi = min(m["loads"]), max(m["loads"])
@@ -211,7 +218,7 @@ def render(m: dict) -> str:
         f"\n\nOn the sweep benchmark's eta x gap map (eta 1.2-4, gap 0.1-0.6 mm, criticality none; {n} x {n} "
         f"points) the median U0_crit is {t['median_U0_crit']:.2f} m/s.  The counts (table, {c} x {c} points of the "
         f"same map) are of the same algorithm run by the interpreter (numba's JIT disabled; its U0_crit is the "
-        f"compiled search's bit for bit at {same} of {len(rows)} points): an eigen-solve is one 4x4 `eigvals`, an "
+        f"compiled search's bit for bit at {same} of {len(rows)} points): an eigen-solve is one call of `_leading` (the characteristic quartic, or a 4x4 `eigvals`), an "
         f"equilibrium solve one call of `_growth` (an equilibrium and, where one is found, its state matrix); over "
         f"these points the fast search takes {ratio:.2f} of the reference's eigen-solves.{phase_text}  CPU per point "
         f"on the {n} x {n} map: the chunk function (`run_chunk`: study point, overrides, model arrays, search, "

@@ -1,4 +1,11 @@
-"""Static equilibrium of the model at a steady inlet velocity U0: Newton, continued from rest."""
+"""Static equilibrium of the model at a steady inlet velocity U0: Newton, continued from rest.
+
+Also the compiled pieces of the threshold search's equilibria: Newton with finite differences
+(``_equilibrium``, the reference's verdict on a lost equilibrium), with the analytic Jacobian
+(``_equilibrium_exact``), Broyden's updates (``_equilibrium_broyden``), and the fold of the static
+branch (``_static_fold``: Newton on r = 0, det dr/dV = 0; ``sensitivity_fold.locate_fold`` solves
+the same system in Python on the full state for the sensitivities of every inlet).
+"""
 from __future__ import annotations
 
 import numpy as np

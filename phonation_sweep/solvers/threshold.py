@@ -7,7 +7,8 @@ differentiated by central differences about (V_s, 0): the 4x4 Jacobian's eigenva
 stability.  Aerodynamic stiffness, damping and added-mass matrices are reported separately.
 
 U0_crit is the first U0 where the largest real part of the eigenvalues crosses zero: bracketed by
-a scan (step ``scan_step``) and refined by bisection to ``tol``.  A complex pair crossing is
+a scan (step ``scan_step``) and refined by bisection to ``tol`` (the fast search locates a fold
+of the static branch directly: ``threshold_search.py``).  A complex pair crossing is
 ``flutter`` (onset frequency f_crit = Im(lambda)/2 pi); a real eigenvalue crossing, or the loss of
 the equilibrium branch (a fold of the static solution), is ``divergence``.  No crossing in the
 range is the result ``none``.
@@ -186,7 +187,9 @@ def find_threshold(params: ModelParams | Model, U0_range=(0.01, 10.0), tol: floa
 
     ``search``: ``fast`` (``threshold_search._find_fast``: the same lattice scan and bisection
     with fewer eigen-solves; the same U0_crit wherever max Re lambda crosses zero once in the
-    interval found) or ``reference`` (every lattice point and every bisection step evaluated).
+    interval found; where the static branch folds, the fold itself, located to rounding, which the
+    reference's bisection brackets to about ``tol``) or ``reference`` (every lattice point and
+    every bisection step evaluated).
     ``mode=False`` leaves out the critical mode's description in ``extra`` (a sweep's cube does
     not store it).
     """

@@ -22,12 +22,43 @@ U0_lo + k scan_step, then bisection to ``tol``) returns, with about a third of i
   with it to rounding wherever max Re lambda crosses zero once inside the interval found.
 
 A lattice point where the equilibrium is lost (fold, closure) is never skipped over: such a
-stride is redone one lattice step at a time and bisected exactly as the reference does; the
-strides after it stop short of the point lost (each failed stride costs Newton's 40 damped
-iterations), which that point's own lattice step then asks the reference's Newton about.  What a
-skip can miss is an instability window narrower than ``max_stride`` scan steps that the
-reference's scan resolves; ``benchmarks/bench_threshold.py`` and the slow test in
-``tests/test_threshold_fast.py`` compare both searches over a grid.
+stride is redone one lattice step at a time; the strides after it stop short of the point lost
+(each failed stride costs Newton's 40 damped iterations), which that point's own lattice step then
+asks the reference's Newton about.  What a skip can miss is an instability window narrower than
+``max_stride`` scan steps that the reference's scan resolves; ``benchmarks/bench_threshold.py`` and
+the slow test in ``tests/test_threshold_fast.py`` compare both searches over a grid.
+
+Folds of the static branch (divergence; where the right-hand side's analytic Jacobian is derived):
+
+* where Newton loses the equilibrium (the reference's verdict, code 1: no convergence, not a
+  closure), or a stride's Broyden/Newton does, the fold is located from the last stable lattice
+  point a: ``equilibrium._static_fold``, Newton on the extended system r(V, U0) = 0,
+  det(dr/dV) = 0 (r the accelerations at rest velocity), from (V(a), a); on the sweep benchmark's
+  map it converged at every fold point from up to 1 m/s below in about 7 steps;
+* U0_crit is that fold, to rounding, instead of the bisection's midpoint: the reference bisects
+  Newton's verdicts, which fail not only beyond the fold but also up to some 1e-5 m/s below it
+  (the block d(V'')/dV is nearly singular there and rounding keeps Newton's steps above its
+  1e-12 test), so its U0_crit lies within about tol/2 + 2e-5 m/s of the fold (on the 50 x 50
+  grid and studies/default.toml within 6.4e-5 m/s, 1.9e-5 relative: 30 times inside the 0.05 %
+  accuracy row), and the fold is the closer of the two to the true turning point;
+* the fold is checked: half a ``tol`` below it the branch must still be stable, by Newton from
+  the fold's normal-form predictor V_f + (V(a) - V_f) sqrt((U_f - U0) / (U_f - a)) with the
+  analytic Jacobian and a 1e-9 step test (``_growth``'s ``broyden`` 3), and its equilibrium
+  must approach V_f as that square root (4 times the ratio at a allowed); otherwise (a flutter
+  onset just below the fold, a fold of another branch) the whole search is redone without folds,
+  i.e. as before (one point in the 400 of the sweep benchmark's map);
+* the first lattice point at or past a located fold is lost without asking Newton (its 40
+  iterations were most of a fold point's cost), and a fold is located before a stride fails
+  where det(d(V'')/dV), which falls as the square root of the distance to a fold, extrapolated
+  from the last two lattice points puts one within two strides;
+* a closure (code 2: the equilibrium closes the glottis) is bisected as before, so folds and
+  closures keep the reference's verdicts (the same status at every point of both grids).
+  A fold point costs about 180 right-hand-side equivalents instead of 1200.
+
+The eigen-solve: the state matrix [[0, I], [A, B]]'s leading eigenvalue from its characteristic
+quartic (``leading_root.py``, Ferrari's formula and two Newton polishes, checked against the
+quartic's coefficients; LAPACK's ``eigvals`` where the check fails) in the fast search, about 1 us
+instead of 15-20 us of numba's complex ``eigvals``; the reference keeps ``eigvals``.
 
 Compile time: every compiled function that calls the right-hand side links and optimises its
 own copy of it, so the equilibria, ``_rate`` and the Jacobian are inlined (``inline="always"``)
@@ -51,6 +82,7 @@ from ..physics.jacobian import derived_for, rate_jacobian
 from ..physics.kernel import kernel
 from ..physics.model import D_SIZE
 from .equilibrium import _equilibrium, _equilibrium_broyden, _equilibrium_exact, _rate, _static_fold
+from .leading_root import leading_root
 
 
 #: how ``_jacobian`` makes the state matrix: central differences (the reference search), forward
@@ -142,7 +174,7 @@ def _growth(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, J2, broyden, how_):
         if not filled:
             J = _jacobian(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, how)
         filled = False
-        s, w = _leading(J)
+        s, w = _leading(J, how_ != CENTRAL)
         # close to a crossing the sign of max Re lambda decides: there the central differences
         # (forward ones are off by up to ~1e-6 |lambda|; this margin is 10 times that)
         if how != FORWARD or abs(s) >= 1e-5 * np.sqrt(s * s + w * w):
@@ -156,8 +188,15 @@ def _growth(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, J2, broyden, how_):
 
 
 @njit(cache=True, inline="always")
-def _leading(J):
-    """(Re, |Im|) of the eigenvalue of J with the largest real part."""
+def _leading(J, quartic):
+    """(Re, |Im|) of the eigenvalue of J with the largest real part; with ``quartic`` (the fast
+    search) from the characteristic quartic where J's upper rows are exactly [0, I]
+    (``leading_root.py``), else (and where its check fails) by LAPACK's ``eigvals``."""
+    if quartic and J[0, 2] == 1.0 and J[1, 3] == 1.0 and J[0, 0] == 0.0 and J[0, 1] == 0.0 and J[0, 3] == 0.0 \
+            and J[1, 0] == 0.0 and J[1, 1] == 0.0 and J[1, 2] == 0.0:
+        s, w, ok = leading_root(J)
+        if ok:
+            return s, w
     lam = np.linalg.eigvals(J.astype(np.complex128))
     k = 0
     for i in range(4):
