@@ -2,7 +2,9 @@
 
 Issue 17's accuracy rule: U0_crit within 0.05 % wherever both are finite and the kind agreeing
 at >= 99.5 % of points.  The fast search replays the reference's bisection, so U0_crit should
-in fact agree to a fraction of ``tol``; the slow test runs the full 50 x 50 eta x gap grid.
+in fact agree to a fraction of ``tol``, and at a fold of the static branch it reports the fold
+itself, which the reference's bisection brackets; the slow test runs the full 50 x 50 eta x gap
+grid.
 """
 import numpy as np
 import pytest
@@ -26,14 +28,26 @@ def _both(eta_values, gap_values, **kw):
     return out
 
 
+def _is_fold(res):
+    return res.kind == "divergence" and "folds" in res.message
+
+
 def _check(pairs, tol):
     rel = [abs(f.U0_crit / r.U0_crit - 1) for r, f in pairs if np.isfinite(r.U0_crit) and np.isfinite(f.U0_crit)]
-    absdiff = [abs(f.U0_crit - r.U0_crit) for r, f in pairs if np.isfinite(r.U0_crit) and np.isfinite(f.U0_crit)]
+    both = [(r, f) for r, f in pairs if np.isfinite(r.U0_crit) and np.isfinite(f.U0_crit)]
+    absdiff = [abs(f.U0_crit - r.U0_crit) for r, f in both if not (_is_fold(f) and _is_fold(r))]
     kinds = np.mean([(r.kind, r.status) == (f.kind, f.status) for r, f in pairs])
     assert max(rel) <= 5e-4
     # the replayed bisection: the same midpoint, or where the root sits at a lattice point or
     # crosses twice inside the interval, a neighbouring one (two final intervals of width <= tol)
-    assert max(absdiff) <= 2 * tol + 1e-12
+    assert max(absdiff, default=0.0) <= 2 * tol + 1e-12
+    # a fold: the fast search reports the fold itself; the reference's midpoint lies at most tol/2
+    # above it (its last converged midpoint is below the fold) and below it by tol/2 plus the last
+    # stretch where rounding keeps its Newton from converging (measured: 2.2e-4 m/s at tol 1e-4
+    # on the 50 x 50 grid)
+    for r, f in both:
+        if _is_fold(f) and _is_fold(r):
+            assert -3 * tol <= r.U0_crit - f.U0_crit <= 0.5 * tol + 1e-12
     assert kinds >= 0.995
     assert all(np.isfinite(r.U0_crit) == np.isfinite(f.U0_crit) for r, f in pairs)
     return rel, kinds
@@ -51,6 +65,25 @@ def test_fast_search_agrees_with_reference_on_a_small_grid():
             # V to 1e-12; the state matrix analytic against central differences (1e-5)
             assert f.f_crit == pytest.approx(r.f_crit, rel=5e-6)   # measured: <= 1.1e-6
             assert f.P_sub_crit == pytest.approx(r.P_sub_crit, rel=1e-7)
+
+
+def test_a_fold_is_located_where_the_static_branch_turns():
+    # a divergence point of the small grid: an equilibrium (a root to rounding) just below the fold
+    # reported, none just above it; the fast search's U0_crit is that fold
+    model = Model.from_params(get_preset("sidlof2005").with_overrides({"eta": 5.0, "gap": 0.4e-3}))
+    r = find_threshold(model, criticality="none")
+    assert _is_fold(r)
+    sc, m = _scales(model), model.kernel_args()
+    n = model.geometry.x.shape[0]
+    res, Hbuf, pbuf, J = np.zeros(D_SIZE), np.empty(n), np.empty((4, n)), np.empty((4, 4))
+    for dU, found in ((-1e-6, True), (-1e-4, True), (1e-6, False), (1e-4, False)):
+        V1, V2, code = _equilibrium_exact(r.U0_crit + dU, *r.V_eq, model.flow_factor, sc[0], sc[1], m, res, Hbuf,
+                                          pbuf, J, 1e-9)
+        assert (code == 0) == found, dU
+        if found:
+            assert np.hypot(*model.rate(np.array([V1, V2, 0.0, 0.0]), r.U0_crit + dU, phase=1)[2:]) < 1e-6
+    ref = find_threshold(model, criticality="none", search="reference")
+    assert -3e-4 <= ref.U0_crit - r.U0_crit <= 0.5e-4 + 1e-12
 
 
 def test_fast_search_with_a_coarse_tolerance_and_scan_step():

@@ -36,11 +36,14 @@ Folds of the static branch (divergence; where the right-hand side's analytic Jac
   det(dr/dV) = 0 (r the accelerations at rest velocity), from (V(a), a); on the sweep benchmark's
   map it converged at every fold point from up to 1 m/s below in about 7 steps;
 * U0_crit is that fold, to rounding, instead of the bisection's midpoint: the reference bisects
-  Newton's verdicts, which fail not only beyond the fold but also up to some 1e-5 m/s below it
-  (the block d(V'')/dV is nearly singular there and rounding keeps Newton's steps above its
-  1e-12 test), so its U0_crit lies within about tol/2 + 2e-5 m/s of the fold (on the 50 x 50
-  grid and studies/default.toml within 6.4e-5 m/s, 1.9e-5 relative: 30 times inside the 0.05 %
-  accuracy row), and the fold is the closer of the two to the true turning point;
+  Newton's verdicts, which fail not only beyond the fold but also in a stretch below it (the
+  block d(V'')/dV is nearly singular there and rounding keeps Newton's steps above its 1e-12
+  test), so its U0_crit lies at most tol/2 above the fold and below it by tol/2 plus that
+  stretch.  Measured with tol 1e-4 m/s at the 297 fold points of the 50 x 50 grid and the 326 of
+  studies/default.toml: at most 2.2e-4 m/s apart (5.0e-5 relative, a tenth of the 0.05 %
+  accuracy row), median 2.5e-5; wherever the reference lies below the fold, an equilibrium
+  exists halfway between them, and none 1e-6 m/s past the fold (at all but one of the 623
+  points): the fold is the closer of the two to the branch's turning point;
 * the fold is checked: half a ``tol`` below it the branch must still be stable, by Newton from
   the fold's normal-form predictor V_f + (V(a) - V_f) sqrt((U_f - U0) / (U_f - a)) with the
   analytic Jacobian and a 1e-9 step test (``_growth``'s ``broyden`` 3), and its equilibrium
