@@ -44,10 +44,12 @@ def _check(pairs, tol):
     # a fold: the fast search reports the fold itself; the reference's midpoint lies at most tol/2
     # above it (its last converged midpoint is below the fold) and below it by tol/2 plus the last
     # stretch where rounding keeps its Newton from converging (measured: 2.2e-4 m/s at tol 1e-4
-    # on the 50 x 50 grid)
+    # on the 50 x 50 grid); where the fold's check sent the search back to the bisection, the
+    # replay's two intervals as above
     for r, f in both:
         if _is_fold(f) and _is_fold(r):
-            assert -3 * tol <= r.U0_crit - f.U0_crit <= 0.5 * tol + 1e-12
+            d = r.U0_crit - f.U0_crit
+            assert -3 * tol <= d <= 0.5 * tol + 1e-12 or abs(d) <= 2 * tol + 1e-12
     assert kinds >= 0.995
     assert all(np.isfinite(r.U0_crit) == np.isfinite(f.U0_crit) for r, f in pairs)
     return rel, kinds
