@@ -151,8 +151,13 @@ def _growth(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, J2, broyden, how_):
     ``_equilibrium``, so that a lost equilibrium is always the reference's verdict; ``broyden`` 2
     as 1 without that redo (the caller redoes a failure from the reference's own start); 3 (next to
     a fold, ANALYTIC only) Newton with the analytic Jacobian alone, converged at a step below 1e-9
-    of the scales (rounding keeps the steps above 1e-12 there), no redo.
+    of the scales (rounding keeps the steps above 1e-12 there), no redo; 4 no growth rate but the
+    fold of the static branch from (V1, V2) at U0, ``equilibrium._static_fold``'s (U_f, 0, V1, V2,
+    code), hosted here so that it links no second copy of the analytic Jacobian.
     ``broyden`` 0: ``_equilibrium`` (the reference search)."""
+    if broyden == 4:    # the fold located from (V1, V2) at U0 (in this kernel: no compiled copy of its own)
+        Uf, W1, W2, fcode = _static_fold(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf)
+        return Uf, 0.0, W1, W2, fcode
     exact = how_ == ANALYTIC and derived_for(m[0], m[10])
     how = FORWARD if how_ == ANALYTIC and not exact else how_
     J = np.empty((4, 4))
@@ -279,10 +284,10 @@ def _find_fast(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid, max_stride):
 
 
 @njit(cache=True, inline="always")
-def _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf):
+def _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2):
     """The fold of the static branch through (Va1, Va2) at ``a`` if ``_static_fold`` finds one
     above ``a`` with the glottis open: (U_f, V1, V2); (inf, 0, 0) otherwise."""
-    Uf, Vf1, Vf2, code = _static_fold(a, Va1, Va2, H0, scales[0], scales[1], m, res, Hbuf, pbuf)
+    Uf, _, Vf1, Vf2, code = _growth(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2, 4, ANALYTIC)
     if code == 0 and Uf > a:
         return Uf, Vf1, Vf2
     return np.inf, 0.0, 0.0
@@ -338,7 +343,7 @@ def _scan(U0_lo, U0_hi, step, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw, max_s
             # it first (a stride past a fold fails only after Newton's 40 iterations)
             if Da * Da * (a - Up) / (Dp * Dp - Da * Da) < 2 * k * step:
                 tried = True
-                Uf, Vf1, Vf2 = _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf)
+                Uf, Vf1, Vf2 = _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2)
                 U_lost = min(U_lost, Uf)
         b = a
         kk = 0          # lattice steps taken: never onto or past a point lost from a stride before
@@ -366,7 +371,7 @@ def _scan(U0_lo, U0_hi, step, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw, max_s
                 if kk > 1:
                     if code == 1 and folds and not tried:     # a fold inside the stride?
                         tried = True
-                        Uf, Vf1, Vf2 = _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf)
+                        Uf, Vf1, Vf2 = _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2)
                     force_one = not Uf <= b
                     U_lost = min(b, Uf)
                     continue
@@ -375,7 +380,7 @@ def _scan(U0_lo, U0_hi, step, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw, max_s
         if code != 0:
             if code == 1 and folds and not tried:      # the reference's verdict: lost; where is the fold?
                 tried = True
-                Uf, Vf1, Vf2 = _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf)
+                Uf, Vf1, Vf2 = _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2)
             if Uf <= b:
                 return _at_fold(a, sa, Va1, Va2, Uf, Vf1, Vf2, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw)
             return _bisect(a, b, Va1, Va2, code, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw)
