@@ -75,6 +75,8 @@ whole right-hand side below it (``_rate`` passing the literal ``phase=1``): ``@k
 Since then the right-hand side ``evaluate``, ``_equilibrium`` and ``_growth`` are
 ``@kernel(by_address=True)``: compiled once and called by symbol, not linked into each caller, so
 Newton is no longer inlined (``_equilibrium_broyden``, ``_rate`` and the Jacobian still are).
+The fold locator ``_static_fold`` is inlined into ``_growth`` too (its ``broyden`` 4), which links
+the analytic Jacobian already, rather than compiled on its own with a second copy of it.
 """
 from __future__ import annotations
 
