@@ -22,12 +22,46 @@ U0_lo + k scan_step, then bisection to ``tol``) returns, with about a third of i
   with it to rounding wherever max Re lambda crosses zero once inside the interval found.
 
 A lattice point where the equilibrium is lost (fold, closure) is never skipped over: such a
-stride is redone one lattice step at a time and bisected exactly as the reference does; the
-strides after it stop short of the point lost (each failed stride costs Newton's 40 damped
-iterations), which that point's own lattice step then asks the reference's Newton about.  What a
-skip can miss is an instability window narrower than ``max_stride`` scan steps that the
-reference's scan resolves; ``benchmarks/bench_threshold.py`` and the slow test in
-``tests/test_threshold_fast.py`` compare both searches over a grid.
+stride is redone one lattice step at a time; the strides after it stop short of the point lost
+(each failed stride costs Newton's 40 damped iterations), which that point's own lattice step then
+asks the reference's Newton about.  What a skip can miss is an instability window narrower than
+``max_stride`` scan steps that the reference's scan resolves; ``benchmarks/bench_threshold.py`` and
+the slow test in ``tests/test_threshold_fast.py`` compare both searches over a grid.
+
+Folds of the static branch (divergence; where the right-hand side's analytic Jacobian is derived):
+
+* where Newton loses the equilibrium (the reference's verdict, code 1: no convergence, not a
+  closure), or a stride's Broyden/Newton does, the fold is located from the last stable lattice
+  point a: ``equilibrium._static_fold``, Newton on the extended system r(V, U0) = 0,
+  det(dr/dV) = 0 (r the accelerations at rest velocity), from (V(a), a); on the sweep benchmark's
+  map it converged at every fold point from up to 1 m/s below in about 7 steps;
+* U0_crit is that fold, to rounding, instead of the bisection's midpoint: the reference bisects
+  Newton's verdicts, which fail not only beyond the fold but also in a stretch below it (the
+  block d(V'')/dV is nearly singular there and rounding keeps Newton's steps above its 1e-12
+  test), so its U0_crit lies at most tol/2 above the fold and below it by tol/2 plus that
+  stretch.  Measured with tol 1e-4 m/s at the 297 fold points of the 50 x 50 grid and the 326 of
+  studies/default.toml: at most 2.2e-4 m/s apart (5.0e-5 relative, a tenth of the 0.05 %
+  accuracy row), median 2.5e-5; wherever the reference lies below the fold, an equilibrium
+  exists halfway between them, and none 1e-6 m/s past the fold (at all but one of the 623
+  points): the fold is the closer of the two to the branch's turning point;
+* the fold is checked: half a ``tol`` below it the branch must still be stable, by Newton from
+  the fold's normal-form predictor V_f + (V(a) - V_f) sqrt((U_f - U0) / (U_f - a)) with the
+  analytic Jacobian and a 1e-9 step test (``_growth``'s ``broyden`` 3), and its equilibrium
+  must approach V_f as that square root (4 times the ratio at a allowed); otherwise (a flutter
+  onset just below the fold, a fold of another branch) the whole search is redone without folds,
+  i.e. as before (one point in the 400 of the sweep benchmark's map);
+* the first lattice point at or past a located fold is lost without asking Newton (its 40
+  iterations were most of a fold point's cost), and a fold is located before a stride fails
+  where det(d(V'')/dV), which falls as the square root of the distance to a fold, extrapolated
+  from the last two lattice points puts one within two strides;
+* a closure (code 2: the equilibrium closes the glottis) is bisected as before, so folds and
+  closures keep the reference's verdicts (the same status at every point of both grids).
+  A fold point costs about 180 right-hand-side equivalents instead of 1200.
+
+The eigen-solve: the state matrix [[0, I], [A, B]]'s leading eigenvalue from its characteristic
+quartic (``leading_root.py``, Ferrari's formula and two Newton polishes, checked against the
+quartic's coefficients; LAPACK's ``eigvals`` where the check fails) in the fast search, about 1 us
+instead of 15-20 us of numba's complex ``eigvals``; the reference keeps ``eigvals``.
 
 Compile time: every compiled function that calls the right-hand side links and optimises its
 own copy of it, so the equilibria, ``_rate`` and the Jacobian are inlined (``inline="always"``)
@@ -41,6 +75,8 @@ whole right-hand side below it (``_rate`` passing the literal ``phase=1``): ``@k
 Since then the right-hand side ``evaluate``, ``_equilibrium`` and ``_growth`` are
 ``@kernel(by_address=True)``: compiled once and called by symbol, not linked into each caller, so
 Newton is no longer inlined (``_equilibrium_broyden``, ``_rate`` and the Jacobian still are).
+The fold locator ``_static_fold`` is inlined into ``_growth`` too (its ``broyden`` 4), which links
+the analytic Jacobian already, rather than compiled on its own with a second copy of it.
 """
 from __future__ import annotations
 
@@ -50,7 +86,8 @@ from ..physics.kernel import njit
 from ..physics.jacobian import derived_for, rate_jacobian
 from ..physics.kernel import kernel
 from ..physics.model import D_SIZE
-from .equilibrium import _equilibrium, _equilibrium_broyden, _equilibrium_exact, _rate
+from .equilibrium import _equilibrium, _equilibrium_broyden, _equilibrium_exact, _rate, _static_fold
+from .leading_root import leading_root
 
 
 #: how ``_jacobian`` makes the state matrix: central differences (the reference search), forward
@@ -114,21 +151,29 @@ def _growth(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, J2, broyden, how_):
     both leave the state matrix of their last iterate, so none is made again), and ``J2`` is
     updated in place with this state matrix's block; whatever fails there is redone by
     ``_equilibrium``, so that a lost equilibrium is always the reference's verdict; ``broyden`` 2
-    as 1 without that redo (the caller redoes a failure from the reference's own start).
+    as 1 without that redo (the caller redoes a failure from the reference's own start); 3 (next to
+    a fold, ANALYTIC only) Newton with the analytic Jacobian alone, converged at a step below 1e-9
+    of the scales (rounding keeps the steps above 1e-12 there), no redo; 4 no growth rate but the
+    fold of the static branch from (V1, V2) at U0, ``equilibrium._static_fold``'s (U_f, 0, V1, V2,
+    code), hosted here so that it links no second copy of the analytic Jacobian.
     ``broyden`` 0: ``_equilibrium`` (the reference search)."""
+    if broyden == 4:    # the fold located from (V1, V2) at U0 (in this kernel: no compiled copy of its own)
+        Uf, W1, W2, fcode = _static_fold(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf)
+        return Uf, 0.0, W1, W2, fcode
     exact = how_ == ANALYTIC and derived_for(m[0], m[10])
     how = FORWARD if how_ == ANALYTIC and not exact else how_
     J = np.empty((4, 4))
     filled = False          # J holds the state matrix already (from the equilibrium's last iterate)
     code = 1
     W1, W2 = V1, V2
-    if broyden != 0 and np.isfinite(J2[0, 0]):
+    if (broyden == 1 or broyden == 2) and np.isfinite(J2[0, 0]):
         W1, W2, code, filled = _equilibrium_broyden(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf, J2,
                                                     J, exact)
     if code != 0 and broyden != 0 and exact:
-        W1, W2, code = _equilibrium_exact(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf, J)
+        W1, W2, code = _equilibrium_exact(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf, J,
+                                          1e-9 if broyden == 3 else 1e-12)
         filled = code == 0
-    if code != 0 and broyden != 2:      # Newton of the reference: its verdict on a lost equilibrium
+    if code != 0 and broyden < 2:       # Newton of the reference: its verdict on a lost equilibrium
         W1, W2, code = _equilibrium(U0, V1, V2, H0, scales[0], scales[1], m, res, Hbuf, pbuf)
         filled = False
     V1, V2 = W1, W2
@@ -139,7 +184,7 @@ def _growth(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, J2, broyden, how_):
         if not filled:
             J = _jacobian(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, how)
         filled = False
-        s, w = _leading(J)
+        s, w = _leading(J, how_ != CENTRAL)
         # close to a crossing the sign of max Re lambda decides: there the central differences
         # (forward ones are off by up to ~1e-6 |lambda|; this margin is 10 times that)
         if how != FORWARD or abs(s) >= 1e-5 * np.sqrt(s * s + w * w):
@@ -153,8 +198,15 @@ def _growth(U0, V1, V2, H0, scales, m, res, Hbuf, pbuf, J2, broyden, how_):
 
 
 @njit(cache=True, inline="always")
-def _leading(J):
-    """(Re, |Im|) of the eigenvalue of J with the largest real part."""
+def _leading(J, quartic):
+    """(Re, |Im|) of the eigenvalue of J with the largest real part; with ``quartic`` (the fast
+    search) from the characteristic quartic where J's upper rows are exactly [0, I]
+    (``leading_root.py``), else (and where its check fails) by LAPACK's ``eigvals``."""
+    if quartic and J[0, 2] == 1.0 and J[1, 3] == 1.0 and J[0, 0] == 0.0 and J[0, 1] == 0.0 and J[0, 3] == 0.0 \
+            and J[1, 0] == 0.0 and J[1, 1] == 0.0 and J[1, 2] == 0.0:
+        s, w, ok = leading_root(J)
+        if ok:
+            return s, w
     lam = np.linalg.eigvals(J.astype(np.complex128))
     k = 0
     for i in range(4):
@@ -222,8 +274,52 @@ def _find_fast(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid, max_stride):
     res = np.zeros(D_SIZE)
     Hbuf = np.empty(n_grid)
     pbuf = np.empty((4, n_grid))
-    J2 = np.full((2, 2), np.nan)      # the last state matrix's block d(V'')/dV, for the equilibria
     fw = ANALYTIC                     # the state matrix: analytic (forward differences where not derived)
+    folds = derived_for(m[0], m[10])  # a lost equilibrium located as a fold (``_static_fold``: analytic)
+    for attempt in range(2):          # the second without folds, where the first's fold was not this branch's
+        J2 = np.full((2, 2), np.nan)  # the last state matrix's block d(V'')/dV, for the equilibria
+        out = _scan(U0_lo, U0_hi, step, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw, max_stride,
+                    folds and attempt == 0)
+        if out[0] >= 0:
+            break
+    return out
+
+
+@njit(cache=True, inline="always")
+def _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2):
+    """The fold of the static branch through (Va1, Va2) at ``a`` if ``_static_fold`` finds one
+    above ``a`` with the glottis open: (U_f, V1, V2); (inf, 0, 0) otherwise."""
+    Uf, _, Vf1, Vf2, code = _growth(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2, 4, ANALYTIC)
+    if code == 0 and Uf > a:
+        return Uf, Vf1, Vf2
+    return np.inf, 0.0, 0.0
+
+
+@njit(cache=True, inline="always")
+def _at_fold(a, sa, Va1, Va2, Uf, Vf1, Vf2, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw):
+    """The threshold at the fold U_f (equilibrium (Vf1, Vf2)) located above the stable lattice point
+    a (max Re lambda ``sa``, equilibrium (Va1, Va2)): (2, U_f, 0, Vf1, Vf2) where the branch is
+    still stable half a ``tol`` below the fold and its equilibrium there approaches (Vf1, Vf2) as
+    the square root of the distance to U_f (a fold's normal form; 4 times the ratio at a
+    allowed), i.e. the fold is this branch's; otherwise status -1 (the caller searches again
+    without locating folds)."""
+    c = Uf - 0.5 * tol
+    if c <= a:
+        return (2 if sa <= 0 else -1), Uf, 0.0, Vf1, Vf2
+    t = np.sqrt((Uf - c) / (Uf - a))
+    s, w, V1, V2, code = _growth(c, Vf1 + t * (Va1 - Vf1), Vf2 + t * (Va2 - Vf2), H0, scales, m, res, Hbuf, pbuf,
+                                 J2, 3, fw)
+    e_a = abs(Va1 - Vf1) / scales[0] + abs(Va2 - Vf2) / scales[1]
+    e_c = abs(V1 - Vf1) / scales[0] + abs(V2 - Vf2) / scales[1]
+    if code == 0 and s <= 0 and e_c <= 4.0 * t * e_a:
+        return 2, Uf, 0.0, Vf1, Vf2
+    return -1, Uf, 0.0, Vf1, Vf2
+
+
+@njit(cache=True, inline="always")
+def _scan(U0_lo, U0_hi, step, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw, max_stride, folds):
+    """The strided scan of ``_find_fast`` and what follows it; ``folds``: a lost equilibrium is
+    located as a fold of the static branch (status -1: such a fold was not this branch's)."""
     status, s, w, V1, V2 = _start(U0_lo, step, H0, scales, m, res, Hbuf, pbuf, J2, 1, fw)
     if status >= 0:
         return status, U0_lo, w, V1, V2
@@ -231,6 +327,9 @@ def _find_fast(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid, max_stride):
     Up, sp, Vp1, Vp2 = np.nan, np.nan, V1, V2     # the previous lattice point evaluated
     force_one = False
     U_lost = np.inf         # the lowest stride's end where the equilibrium was lost (a fold ahead)
+    Uf, Vf1, Vf2 = np.inf, 0.0, 0.0     # the fold located (``_static_fold``), inf: none
+    tried = False           # a fold was looked for (once per search)
+    Dp, Da = np.nan, J2[0, 0] * J2[1, 1] - J2[0, 1] * J2[1, 0]    # det of the static block at Up, a
     while a < U0_hi:
         # no slope yet, or max Re lambda falling: no crossing in sight, but a falling mode often
         # meets a rising one (coupled-mode flutter) soon after, so half the largest stride
@@ -240,6 +339,14 @@ def _find_fast(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid, max_stride):
                 Ur = a - sa * (a - Up) / (sa - sp)      # extrapolated crossing
                 k = max(int(min((Ur - a) / step, max_stride)), 1)
         force_one = False
+        if folds and not tried and k > 1 and 0 < Da < Dp:
+            # det of the static block falls as the square root of the distance to a fold (further
+            # away more slowly): where its extrapolation puts one within two such strides, locate
+            # it first (a stride past a fold fails only after Newton's 40 iterations)
+            if Da * Da * (a - Up) / (Dp * Dp - Da * Da) < 2 * k * step:
+                tried = True
+                Uf, Vf1, Vf2 = _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2)
+                U_lost = min(U_lost, Uf)
         b = a
         kk = 0          # lattice steps taken: never onto or past a point lost from a stride before
         for _ in range(k):
@@ -255,24 +362,35 @@ def _find_fast(U0_lo, U0_hi, step, tol, H0, scales, m, n_grid, max_stride):
             g1, g2 = Va1 + f * (Va1 - Vp1), Va2 + f * (Va2 - Vp2)
         # a failure on a stride or from a predictor is redone below the reference's way
         redo = kk > 1 or g1 != Va1 or g2 != Va2
-        if b >= U_lost:
+        if b >= Uf:     # the first lattice point past the fold located: lost, no Newton there
+            sb, wb, Vb1, Vb2, code = np.nan, 0.0, Va1, Va2, 1
+        elif b >= U_lost:
             # lost from a stride's predictor before: one lattice step the reference's way at once
             sb, wb, Vb1, Vb2, code = _growth(b, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2, 0, fw)
         else:
             sb, wb, Vb1, Vb2, code = _growth(b, g1, g2, H0, scales, m, res, Hbuf, pbuf, J2, 2 if redo else 1, fw)
             if code != 0 and redo:
-                # redo the reference's way: one lattice step, continued from a's equilibrium
                 if kk > 1:
-                    force_one = True
-                    U_lost = b
+                    if code == 1 and folds and not tried:     # a fold inside the stride?
+                        tried = True
+                        Uf, Vf1, Vf2 = _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2)
+                    force_one = not Uf <= b
+                    U_lost = min(b, Uf)
                     continue
+                # redo the reference's way: one lattice step, continued from a's equilibrium
                 sb, wb, Vb1, Vb2, code = _growth(b, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2, 0, fw)
         if code != 0:
+            if code == 1 and folds and not tried:      # the reference's verdict: lost; where is the fold?
+                tried = True
+                Uf, Vf1, Vf2 = _fold_above(a, Va1, Va2, H0, scales, m, res, Hbuf, pbuf, J2)
+            if Uf <= b:
+                return _at_fold(a, sa, Va1, Va2, Uf, Vf1, Vf2, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw)
             return _bisect(a, b, Va1, Va2, code, tol, H0, scales, m, res, Hbuf, pbuf, J2, fw)
         if sb > 0:
             return _refine(a, sa, Va1, Va2, b, sb, Vb1, Vb2, J2, step, tol, H0, scales, m, res, Hbuf, pbuf, fw)
         Up, sp, Vp1, Vp2 = a, sa, Va1, Va2
         a, sa, Va1, Va2 = b, sb, Vb1, Vb2
+        Dp, Da = Da, J2[0, 0] * J2[1, 1] - J2[0, 1] * J2[1, 0]
         if a >= U_lost:     # the equilibrium was there after all (a bad predictor): stride on
             U_lost = np.inf
     return 0, np.nan, 0.0, Va1, Va2
