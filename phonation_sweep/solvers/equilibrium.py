@@ -225,7 +225,7 @@ def _rate_det(U0, V1, V2, H0, scale1, scale2, m, res, Hbuf, pbuf, y, dy, J):
     return dy[2], dy[3], (J[2, 0] * J[3, 1] - J[2, 1] * J[3, 0]) * scale1 * scale2, True
 
 
-@kernel(inline="always")
+@kernel(lazy="Tuple((float64, float64, float64, int64))")
 def _static_fold(U_lo, V1, V2, H0, scale1, scale2, m, res, Hbuf, pbuf):
     """The fold (turning point in U0) of the static branch through the equilibrium (V1, V2) at
     ``U_lo``: Newton on the extended system r(V, U0) = 0, det(dr/dV) = 0 (r the accelerations at

@@ -59,11 +59,17 @@ def _quadratic(p, q):
     d = np.sqrt(p * p - 4.0 * q + 0j)
     # the root of larger magnitude first, the other from the product (no cancellation)
     z1 = -0.5 * (p + d) if (p.real * d.real + p.imag * d.imag) >= 0.0 else -0.5 * (p - d)
-    z2 = q / z1 if z1 != 0.0 else -p - z1
+    if z1 != 0.0:
+        # q / z1 in real arithmetic: numba's and NumPy's complex division round differently, and
+        # both tiers (physics/kernel.py) must compute the same bits
+        den = z1.real * z1.real + z1.imag * z1.imag
+        z2 = complex((q.real * z1.real + q.imag * z1.imag) / den, (q.imag * z1.real - q.real * z1.imag) / den)
+    else:
+        z2 = -p - z1
     return z1, z2
 
 
-@kernel(inline="always")
+@kernel(by_address=True)
 def leading_root(J):
     """(Re, |Im|, ok) of the root of largest real part of J's characteristic quartic, J =
     [[0, I], [A, B]] (the caller checks the upper rows); ok False where the roots fail the check
