@@ -35,7 +35,11 @@ def _interrupt(args, cwd, wait_for: str, timeout: float = 600.0, prelude: str = 
     import threading
 
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    code = f"{prelude}\nfrom phonation_sweep.cli import main\nraise SystemExit(main({list(args)!r}))"
+    # a terminal's shell starts a command with SIGINT at its default; a process that ignores SIGINT
+    # passes the ignore on to its children (a pytest-xdist worker may), and Python then never
+    # raises KeyboardInterrupt: give the child the terminal's default
+    code = (f"import signal\nsignal.signal(signal.SIGINT, signal.default_int_handler)\n{prelude}\n"
+            f"from phonation_sweep.cli import main\nraise SystemExit(main({list(args)!r}))")
     p = subprocess.Popen([sys.executable, "-c", code], cwd=cwd, env=env,
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
     lines: queue.Queue = queue.Queue()
